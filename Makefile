@@ -158,11 +158,17 @@ clean:
 # ---- MCU (issue 4): Cortex-M4F cross build, checks, emulated-board tests ------------
 #   make mcu        libparticle for a Cortex-M4F (float, no heap, no GSL, no stdio) in
 #                   $(MCU_BUILD)/libparticle.a; checks its symbols, holds its .text to
-#                   the budget below, prints bytes per particle and per-step stack use
+#                   the budget below, prints bytes per particle and per-step stack use;
+#                   then (make mcu-goal) the goal configuration, checked against the goal
+#   make mcu-goal   the goal configuration alone: MCU_GOAL_PLUGINS with MCU_GOAL_SWITCHES
+#                   in $(BUILD_ROOT)/mcu-goal; its .text over MCU_TEXT_GOAL fails it with
+#                   MCU_GOAL_ENFORCE=1 (else a warning)
 #   make mcu-test   the C tests and tools/mcu/example.c on QEMU's mps2-an386 board, the
 #                   fault-handler tests, the test of the checks, and the same C tests on
-#                   the host in a float + no-heap build
-#   make mcu-combos make mcu with no plugin, each plugin alone, and all of them
+#                   the host in a float + no-heap build; then the same for the goal
+#                   configuration, and each build switch alone on the host
+#   make mcu-combos make mcu with no plugin, each plugin alone, each build switch alone,
+#                   and all of them (which includes the goal configuration)
 #   make mcu-deps   the Debian packages these need (tools/deps.sh)
 # Plugins: MCU_PLUGINS="gravity drag" builds only those; default: every
 # libparticle/src/systems/<name>.c unless it or include/particle/<name>.h says PS_NEEDS_GSL.
@@ -172,14 +178,28 @@ clean:
 # measured figures): core + spatial + built-in integrators at most MCU_TEXT_BUDGET_BASE,
 # no plugin above MCU_TEXT_BUDGET_PLUGIN, and all of it (the default plugin set) at most
 # MCU_TEXT_BUDGET. A plugin that joins raises MCU_TEXT_BUDGET by its own measured .text
-# in the same change (make mcu prints it) and records it in docs/benchmarks.md. The
-# issue's goal (24 KiB for core + integrators + gravity, drag, wind, springs, planes)
-# is printed next to it.
+# in the same change (make mcu prints it) and records it in docs/benchmarks.md.
+# Build switches: MCU_SWITCHES="PS_NO_SNAPSHOT ..." compiles features out of the library
+# and its tests (-D<switch>; each is documented in the header of what it removes and in
+# docs/mcu.md): PS_NO_SNAPSHOT (snapshot.h), PS_NO_SPRING_BUILDERS (spring.h: ps_chain,
+# ps_cloth), PS_COLLIDE_PLANES_ONLY (collide.h: no spheres, no boxes).
+# The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
+# + gravity, drag, wind, springs, planes: the goal configuration, MCU_GOAL_PLUGINS with
+# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24388: met, 188 to
+# spare (core 10758, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
+# drag 224; the neighbour grid, src/spatial, is not part of it: none of these plugins
+# uses it). make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
 MCU_TEXT_BUDGET ?= 64706
 MCU_TEXT_BUDGET_BASE ?= 28672
 MCU_TEXT_BUDGET_PLUGIN ?= 12288
 MCU_TEXT_GOAL := 24576
 MCU_GOAL_PLUGINS := gravity drag wind spring collide
+MCU_SWITCHES_AVAIL := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS
+MCU_GOAL_SWITCHES := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS
+MCU_SWITCHES ?=
+# 1: make mcu (and mcu-goal) fail when the goal configuration is over MCU_TEXT_GOAL; 0:
+# they print it as a warning. 0 until the goal is met (see docs/mcu.md), then 1.
+MCU_GOAL_ENFORCE ?= 1
 MCU_PREFIX ?= arm-none-eabi-
 MCU_CC := $(MCU_PREFIX)gcc
 MCU_QEMU ?= qemu-system-arm
@@ -212,41 +232,65 @@ endif
 ifneq ($(filter $(MCU_PLUGINS_GSL),$(MCU_PLUGINS)),)
   $(error MCU_PLUGINS: $(filter $(MCU_PLUGINS_GSL),$(MCU_PLUGINS)) need GSL, which the MCU build does not have)
 endif
+ifneq ($(filter-out $(MCU_SWITCHES_AVAIL),$(MCU_SWITCHES)),)
+  $(error MCU_SWITCHES: no such switch: $(filter-out $(MCU_SWITCHES_AVAIL),$(MCU_SWITCHES)) (have: $(MCU_SWITCHES_AVAIL)))
+endif
+MCU_SWITCHES := $(strip $(MCU_SWITCHES))
+MCU_SWITCH_DEFS := $(addprefix -D,$(MCU_SWITCHES))
+# "+collide_planes_only+no_snapshot" after the build directory's name
+mcu_switch_tag := $(if $(MCU_SWITCHES),+$(shell echo '$(subst $(mcu_space),+,$(sort $(patsubst PS_%,%,$(MCU_SWITCHES))))' | tr A-Z a-z))
 ifeq ($(origin MCU_PLUGINS),undefined)
   MCU_PLUGINS := $(filter-out $(MCU_PLUGINS_GSL),$(MCU_PLUGINS_AVAIL))
-  MCU_TOTAL_BUDGET_ARG := --budget-total $(MCU_TEXT_BUDGET)
-  MCU_BUILD ?= $(BUILD_ROOT)/mcu
+  # the total budget is for the default plugin set with every feature; a plain make mcu
+  # also builds and checks the goal configuration
+  MCU_TOTAL_BUDGET_ARG := $(if $(MCU_SWITCHES),,--budget-total $(MCU_TEXT_BUDGET))
+  MCU_RUN_GOAL := $(if $(MCU_SWITCHES),,1)
+  MCU_BUILD ?= $(BUILD_ROOT)/mcu$(mcu_switch_tag)
 else
-  MCU_BUILD ?= $(BUILD_ROOT)/mcu-$(or $(subst $(mcu_space),-,$(sort $(MCU_PLUGINS))),none)
+  MCU_BUILD ?= $(BUILD_ROOT)/mcu-$(or $(subst $(mcu_space),-,$(sort $(MCU_PLUGINS))),none)$(mcu_switch_tag)
 endif
 MCU_OFF := $(filter-out $(MCU_PLUGINS),$(MCU_PLUGINS_AVAIL))
 MCU_PLUGIN_DEFS := $(addprefix -DPS_NO_,$(shell echo '$(MCU_OFF)' | tr a-z A-Z))
 MCU_CFLAGS := $(WARN) $(FPFLAGS) $(MCU_ARCH) $(MCU_SPECS) -Os -g -ffunction-sections \
     -fdata-sections -DPS_FLOAT -DPS_NO_HEAP -Wdouble-promotion -fsingle-precision-constant \
-    $(MCU_PLUGIN_DEFS) -Ilibparticle/include -Ilibparticle/src
+    $(MCU_PLUGIN_DEFS) $(MCU_SWITCH_DEFS) -Ilibparticle/include -Ilibparticle/src
 MCU_SRC := $(wildcard libparticle/src/core/*.c libparticle/src/spatial/*.c) \
     $(filter-out %/gsl.c,$(wildcard libparticle/src/integrators/*.c)) \
     $(call mcu_plugin_src,$(MCU_PLUGINS))
 MCU_OBJ := $(patsubst libparticle/src/%.c,$(MCU_BUILD)/obj/%.o,$(MCU_SRC))
 MCU_LIB := $(MCU_BUILD)/libparticle.a
-MCU_HOST_FLAGS := $(WARN) $(FPFLAGS) -O1 $(MCU_PLUGIN_DEFS) -Ilibparticle/include -Ilibparticle/src
+MCU_HOST_FLAGS := $(WARN) $(FPFLAGS) -O1 $(MCU_PLUGIN_DEFS) $(MCU_SWITCH_DEFS) -Ilibparticle/include \
+    -Ilibparticle/src
 
-.PHONY: mcu mcu-lib mcu-test mcu-board-test mcu-check-test mcu-host-test mcu-combos mcu-deps mcu-flags
+.PHONY: mcu mcu-lib mcu-test mcu-board-test mcu-check-test mcu-host-test mcu-combos mcu-deps mcu-flags \
+    mcu-goal mcu-goal-test mcu-switch-test mcu-host-ctests
 
 # the example firmware needs gravity and drag
 MCU_EXAMPLE := $(if $(and $(filter gravity,$(MCU_PLUGINS)),$(filter drag,$(MCU_PLUGINS))),$(MCU_BUILD)/tools/example.elf)
 
 mcu: $(MCU_LIB) $(MCU_BUILD)/host/arena_bytes-float $(MCU_BUILD)/host/arena_bytes-double $(MCU_EXAMPLE)
-	@echo "mcu: $(MCU_LIB) with plugins: $(or $(MCU_PLUGINS),(none))$(if $(MCU_OFF), (compiled out: $(MCU_OFF)))"
+	@echo "mcu: $(MCU_LIB) with plugins: $(or $(MCU_PLUGINS),(none))$(if $(MCU_OFF), (compiled out: $(MCU_OFF)))$(if $(MCU_SWITCHES), and switches: $(MCU_SWITCHES))"
 	@$(PYTHON_SYS) tools/mcu/check_lib.py --nm $(MCU_PREFIX)nm --size $(MCU_PREFIX)size \
 	    --lib $(MCU_LIB) --objdir $(MCU_BUILD)/obj --budget-base $(MCU_TEXT_BUDGET_BASE) \
 	    --budget-plugin $(MCU_TEXT_BUDGET_PLUGIN) $(MCU_TOTAL_BUDGET_ARG) \
-	    --goal $(MCU_TEXT_GOAL) --goal-plugins "$(MCU_GOAL_PLUGINS)" $(MCU_OBJ)
+	    --goal $(MCU_TEXT_GOAL) --goal-plugins "$(MCU_GOAL_PLUGINS)" \
+	    $(if $(MCU_GOAL_CHECK),--goal-check $(if $(filter 1,$(MCU_GOAL_ENFORCE)),,--goal-warn) \
+	    --switches "$(MCU_SWITCHES)") $(MCU_OBJ)
 	@$(if $(MCU_EXAMPLE),$(PYTHON_SYS) tools/mcu/check_lib.py --lib $(MCU_LIB) --map $(MCU_EXAMPLE:.elf=.map))
 	@$(PYTHON_SYS) tools/mcu/stack_usage.py $(MCU_BUILD)/obj ps_world_step $(MCU_OBJ)
 	@$(MCU_BUILD)/host/arena_bytes-float
 	@$(MCU_BUILD)/host/arena_bytes-double
+	@$(if $(MCU_RUN_GOAL),$(MAKE) --no-print-directory mcu-goal BUILD_ROOT=$(BUILD_ROOT))
 mcu-lib: $(MCU_LIB)
+
+# the goal configuration (MCU_GOAL_PLUGINS, MCU_GOAL_SWITCHES): its .text must be at most
+# MCU_TEXT_GOAL; MCU_GOAL_BUILD is also where mcu-goal-test runs its tests
+MCU_GOAL_BUILD = $(BUILD_ROOT)/mcu-goal
+MCU_GOAL_ARGS = MCU_PLUGINS="$(MCU_GOAL_PLUGINS)" MCU_SWITCHES="$(MCU_GOAL_SWITCHES)" \
+    MCU_BUILD=$(MCU_GOAL_BUILD) BUILD_ROOT=$(BUILD_ROOT)
+mcu-goal:
+	@echo "== the goal configuration: plugins $(MCU_GOAL_PLUGINS), switches $(MCU_GOAL_SWITCHES)"
+	@$(MAKE) --no-print-directory mcu $(MCU_GOAL_ARGS) MCU_GOAL_CHECK=1
 
 # everything is rebuilt when the flags change (the file is rewritten only then)
 mcu-flags:
@@ -278,7 +322,10 @@ mcu-combos:
 	@for p in "" $(MCU_PLUGINS_AVAIL); do \
 	  echo "== make mcu MCU_PLUGINS=\"$$p\""; \
 	  $(MAKE) -s --no-print-directory mcu MCU_PLUGINS="$$p" BUILD_ROOT=$(BUILD_ROOT) || exit 1; done
-	@echo "== make mcu (every plugin)"
+	@for s in $(MCU_SWITCHES_AVAIL); do \
+	  echo "== make mcu MCU_SWITCHES=$$s"; \
+	  $(MAKE) -s --no-print-directory mcu MCU_SWITCHES=$$s BUILD_ROOT=$(BUILD_ROOT) || exit 1; done
+	@echo "== make mcu (every plugin, then the goal configuration)"
 	@$(MAKE) -s --no-print-directory mcu BUILD_ROOT=$(BUILD_ROOT)
 
 # ---- MCU tests on the emulated board
@@ -291,7 +338,8 @@ MCU_TEST_EXCLUDE := $(foreach p,$(MCU_OFF),$(wildcard $(MCU_TEST_DIR)/test_$(p)*
 MCU_TEST_SRC := $(filter-out $(MCU_TEST_EXCLUDE),$(wildcard $(MCU_TEST_DIR)/test_*.c))
 MCU_TEST_ELF := $(patsubst $(MCU_TEST_DIR)/%.c,$(MCU_BUILD)/tests/%.elf,$(MCU_TEST_SRC))
 MCU_TEST_CFLAGS := $(WARN) $(FPFLAGS) $(MCU_ARCH) $(MCU_SPECS) -O2 -g -DPS_FLOAT -DPS_NO_HEAP \
-    -DTEST_ARENA_BYTES=$(MCU_TEST_ARENA_BYTES) $(MCU_PLUGIN_DEFS) -Ilibparticle/include -Itests/c
+    -DTEST_ARENA_BYTES=$(MCU_TEST_ARENA_BYTES) $(MCU_PLUGIN_DEFS) $(MCU_SWITCH_DEFS) \
+    -Ilibparticle/include -Itests/c
 MCU_STARTUP := tools/mcu/startup.c tools/mcu/mps2-an386.ld
 MCU_FAULT_ELF := $(foreach k,1 2 3 4 5,$(MCU_BUILD)/tools/fault_test-$(k).elf)
 
@@ -331,15 +379,35 @@ mcu-check-test: $(MCU_LIB)
 $(MCU_BUILD)/host/mcu_contract: tools/mcu/mcu_contract.c tests/c/check.h $(MCU_SRC) $(HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(MCU_HOST_FLAGS) -DPS_FLOAT -DPS_NO_HEAP -Itests/c $< $(MCU_SRC) -o $@ -lm
+# With build switches (MCU_SWITCHES) the host runs the C test programs of every plugin
+# with those switches (mcu-host-ctests), not the fuzz replay of test-c: the fuzz harness
+# checks itself with snapshots.
 mcu-host-test: $(MCU_BUILD)/host/mcu_contract
 	@$(MCU_BUILD)/host/mcu_contract
-	@$(MAKE) --no-print-directory test-c PRECISION=float GSL=0 CFLAGS_EXTRA=-DPS_NO_HEAP \
-	    BUILD_ROOT=$(BUILD_ROOT)/host-float-noheap
+	@$(MAKE) --no-print-directory $(if $(MCU_SWITCHES),mcu-host-ctests,test-c) PRECISION=float GSL=0 \
+	    CFLAGS_EXTRA="$(strip -DPS_NO_HEAP $(MCU_SWITCH_DEFS))" BUILD_ROOT=$(BUILD_ROOT)/host-float-noheap$(mcu_switch_tag)
+mcu-host-ctests: $(CTEST_BIN)
+	@tools/run_ctests.sh $(CTEST_BIN)
+
+# the goal configuration's tests: on the board, and on the host (float, no heap)
+mcu-goal-test:
+	@echo "== the goal configuration's tests: plugins $(MCU_GOAL_PLUGINS), switches $(MCU_GOAL_SWITCHES)"
+	@$(MAKE) --no-print-directory mcu-board-test $(MCU_GOAL_ARGS)
+	@$(MAKE) --no-print-directory mcu-host-test $(MCU_GOAL_ARGS)
+
+# each build switch alone, on the host: the C tests in the double build with the heap
+# (the float no-heap build with all of them is mcu-goal-test's)
+mcu-switch-test:
+	@for s in $(MCU_SWITCHES_AVAIL); do echo "== host C tests with -D$$s"; \
+	  $(MAKE) --no-print-directory mcu-host-ctests GSL=0 CFLAGS_EXTRA=-D$$s \
+	    BUILD_ROOT=$(BUILD_ROOT)/host-switch-$$s || exit 1; done
 
 mcu-test: mcu
 	@$(MAKE) --no-print-directory mcu-check-test
 	@$(MAKE) --no-print-directory mcu-board-test
 	@$(MAKE) --no-print-directory mcu-host-test
+	@$(MAKE) --no-print-directory mcu-goal-test
+	@$(MAKE) --no-print-directory mcu-switch-test
 
 mcu-deps:
 	@tools/deps.sh "$(PYTHON_SYS)" "$(VENV)" gcc-arm-none-eabi picolibc-arm-none-eabi qemu-system-arm

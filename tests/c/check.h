@@ -61,6 +61,13 @@ static const char *check_current = "";
         if (check_test_failed) check_failed++;                                     \
         else check_passed++;                                                       \
     } while (0)
+/* In main instead of RUN(name) for a test of a feature compiled out of this build by a
+ * firmware switch (docs/mcu.md): says so, counts nothing. Only under that switch. */
+#define SKIP(name, why)                                                            \
+    do {                                                                           \
+        (void)check_current, (void)check_test_failed;                             \
+        printf("SKIP %s: %s\n", #name, why);                                       \
+    } while (0)
 #define END()                                                                      \
     do {                                                                           \
         printf("%s: %d passed, %d failed\n", __FILE__, check_passed, check_failed);   \

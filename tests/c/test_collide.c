@@ -317,6 +317,7 @@ TEST(no_tunnelling_fast_particle) {
         CHECK_CLOSE(vv[0].y, 1000, 1e3 * TOL_ID, "step %d: reflected speed", n);
     }
     test_world_free(w);
+#ifndef PS_COLLIDE_PLANES_ONLY
     /* the same through a small sphere: the straight path passes through it while both
      * ends of the step are outside */
     w = mk("rk4", 16, 1);
@@ -334,11 +335,14 @@ TEST(no_tunnelling_fast_particle) {
     CHECK_CLOSE(vv[0].x, -1000, 1e3 * TOL_ID, "reflected by the sphere");
     CHECK_CLOSE(x[0].x, -0.25 - 1000 * (dt - 0.75e-3), 1e3 * TOL_ID + 1e-9, "position after");
     test_world_free(w);
+#endif
 }
 
 /* ---- boxes and spheres ---------------------------------------------------------------- */
 
+#ifndef PS_COLLIDE_PLANES_ONLY /* used by the box and sphere tests */
 static double kinetic(ps_world *w) { return (double)ps_world_kinetic_energy(w); }
+#endif
 
 /* Thousands of fast random particles in a box: none ever leaves it; k_r = 1, no
  * friction, no force: kinetic energy kept (reflection flips one component: exact).
@@ -348,6 +352,7 @@ static double kinetic(ps_world *w) { return (double)ps_world_kinetic_energy(w); 
 #else
 #define N_BOX 2000
 #endif
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(box_keeps_fast_particles_inside) {
     const size_t n = N_BOX;
     const double dt = 1.0 / 60;
@@ -376,8 +381,10 @@ TEST(box_keeps_fast_particles_inside) {
     CHECK_REL(kinetic(w), e0, TOL_E, "kinetic energy with k_r = 1");
     test_world_free(w);
 }
+#endif
 
 /* The same with gravity, restitution 0.6 and friction: still never outside. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(box_with_gravity_and_friction) {
     const size_t n = 1000;
     ps_world *w = mk("rk4", n, 1);
@@ -410,9 +417,11 @@ TEST(box_with_gravity_and_friction) {
     CHECK(low > n / 2, "only %zu of %zu particles near the floor after 5 s", low, n);
     test_world_free(w);
 }
+#endif
 
 /* A particle shot along x at impact parameter b hits the unit sphere at
  * (-sqrt(1 - b^2), b, 0), normal = that point; v' = v - (1 + k_r)(v.N)N. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(sphere_deflects_from_outside) {
     const double dt = 1.0 / 100, kr = 0.7;
     for (int q = 0; q < 5; q++) {
@@ -437,8 +446,10 @@ TEST(sphere_deflects_from_outside) {
         test_world_free(w);
     }
 }
+#endif
 
 /* Random particles around a sphere obstacle, with gravity: none ever ends inside it. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(sphere_obstacle_never_entered) {
     const size_t n = 1000;
     ps_world *w = mk("verlet", n, 2);
@@ -469,8 +480,10 @@ TEST(sphere_obstacle_never_entered) {
     CHECK(inside == 0, "%zu particle-steps inside the sphere or below the floor", inside);
     test_world_free(w);
 }
+#endif
 
 /* Inside a sphere: fast particles never leave; k_r = 1 keeps the kinetic energy. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(sphere_holds_inside) {
     const size_t n = 1000;
     ps_world *w = mk("verlet", n, 1);
@@ -501,8 +514,10 @@ TEST(sphere_holds_inside) {
     CHECK_REL(kinetic(w), e0, TOL_E, "kinetic energy with k_r = 1");
     test_world_free(w);
 }
+#endif
 
 /* Outside a box: a particle hits the face x = lo.x head-on; particles never enter. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(box_outside_deflects) {
     ps_world *w = mk("verlet", 512, 1);
     if (!w) return;
@@ -535,6 +550,7 @@ TEST(box_outside_deflects) {
     CHECK_CLOSE(x[0].x, -1 - 3 * (0.3 - 1.0 / 6), 10 * TOL_ID, "x after the face");
     test_world_free(w);
 }
+#endif
 
 /* ---- parameters, groups, bad input ----------------------------------------------------- */
 
@@ -574,6 +590,7 @@ TEST(bad_colliders_rejected_nothing_changes) {
         CHECK_STATUS(ps_add_plane(w, &pd, NULL), PS_ERR_INVALID_ARG);
         CHECK_STATUS(ps_system_set_params(pl, &pd), PS_ERR_INVALID_ARG);
     }
+#ifndef PS_COLLIDE_PLANES_ONLY
     /* spheres */
     ps_sphere_def sd0 = ps_sphere_def_default(), sd;
     const double bad_r[4] = {-1, 0, nan, inf};
@@ -605,6 +622,18 @@ TEST(bad_colliders_rejected_nothing_changes) {
     CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_INVALID_ARG);
     bd = bd0; bd.friction = (ps_real)inf;
     CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_INVALID_ARG);
+#else
+    /* planes-only build (collide.h): good sphere and box defs are refused, saying why,
+     * and add nothing (the fingerprint and system count below) */
+    ps_sphere_def sd = ps_sphere_def_default();
+    ps_box_def bd = ps_box_def_default();
+    CHECK_STATUS(ps_add_sphere(w, &sd, NULL), PS_ERR_UNSUPPORTED);
+    CHECK(strstr(ps_world_last_error(w), "PS_COLLIDE_PLANES_ONLY") != NULL, "message: %s",
+          ps_world_last_error(w));
+    CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_UNSUPPORTED);
+    CHECK_STATUS(ps_world_add_system(w, &ps_box_class, &bd, NULL), PS_ERR_UNSUPPORTED);
+    CHECK(strstr(ps_world_last_error(w), "box") != NULL, "message: %s", ps_world_last_error(w));
+#endif
     /* the API with the wrong kind of system or NULLs */
     ps_collider_stats cs;
     CHECK_STATUS(ps_collider_stats_get(ps_world_system_at(w, 0), &cs), PS_ERR_INVALID_ARG);
@@ -625,9 +654,14 @@ TEST(params_settable_after_creation) {
     pd.restitution = 1;
     ps_system *pl;
     CHECK_OK(ps_add_plane(w, &pd, &pl));
+#ifndef PS_COLLIDE_PLANES_ONLY
     CHECK(ps_find_system_class("plane") == &ps_plane_class &&
               ps_find_system_class("sphere") == &ps_sphere_class &&
               ps_find_system_class("box") == &ps_box_class, "classes by name");
+#else
+    CHECK(ps_find_system_class("plane") == &ps_plane_class && !ps_find_system_class("sphere") &&
+              !ps_find_system_class("box"), "classes by name (planes only)");
+#endif
     ps_vec3 p = v3(0, 0.05, 0), v = v3(0, -6, 0);
     CHECK_OK(ps_spawn(w, &p, &v, 1, NULL));
     pd.restitution = (ps_real)0.25;
@@ -672,6 +706,7 @@ TEST(groups_and_enabled) {
 
 /* Save mid-run, load into a fresh world, continue: bit-identical to the uninterrupted
  * run (VALIDATION.md, Determinism). Damaged collider records are refused. */
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_COLLIDE_PLANES_ONLY)
 TEST(snapshot_roundtrip) {
 #ifndef PS_NO_HEAP
     const char *integ[3] = {"verlet", "rk4", "symplectic_euler"};
@@ -735,6 +770,7 @@ TEST(snapshot_roundtrip) {
     }
 #endif
 }
+#endif
 
 /* No-heap style: an arena world holds the colliders in def.arena_extra; too small an
  * arena is refused with PS_ERR_CAPACITY and leaves the world as it was. */
@@ -753,9 +789,16 @@ TEST(arena_world) {
     ps_system *pl;
     CHECK_OK(ps_add_plane(w, &pd, &pl));
     CHECK_OK(ps_collider_set_log(pl, 8));
+#ifndef PS_COLLIDE_PLANES_ONLY
     ps_box_def bd = ps_box_def_default();
     bd.lo = v3(-1, -0.5, -1);
     CHECK_OK(ps_add_box(w, &bd, NULL));
+#else
+    ps_plane_def ceiling = ps_plane_def_default(); /* the second collider: a ceiling */
+    ceiling.normal = v3(0, -1, 0);
+    ceiling.point = v3(0, 1, 0);
+    CHECK_OK(ps_add_plane(w, &ceiling, NULL));
+#endif
     ps_vec3 p = v3(0, 0.5, 0);
     CHECK_OK(ps_spawn(w, &p, NULL, 1, NULL));
     for (int s = 0; s < 120; s++) CHECK_OK(ps_world_step(w, (ps_real)(1.0 / 60), 1));
@@ -824,16 +867,44 @@ int main(void) {
     RUN(bouncing_ball_fallback_path);
     RUN(time_of_impact_bisection);
     RUN(no_tunnelling_fast_particle);
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(box_keeps_fast_particles_inside);
+#else
+    SKIP(box_keeps_fast_particles_inside, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(box_with_gravity_and_friction);
+#else
+    SKIP(box_with_gravity_and_friction, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(sphere_deflects_from_outside);
+#else
+    SKIP(sphere_deflects_from_outside, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(sphere_obstacle_never_entered);
+#else
+    SKIP(sphere_obstacle_never_entered, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(sphere_holds_inside);
+#else
+    SKIP(sphere_holds_inside, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(box_outside_deflects);
+#else
+    SKIP(box_outside_deflects, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
     RUN(bad_colliders_rejected_nothing_changes);
     RUN(params_settable_after_creation);
     RUN(groups_and_enabled);
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_COLLIDE_PLANES_ONLY)
     RUN(snapshot_roundtrip);
+#else
+    SKIP(snapshot_roundtrip, "compiled out (PS_NO_SNAPSHOT or PS_COLLIDE_PLANES_ONLY)");
+#endif
     RUN(arena_world);
     RUN(despawn_between_steps);
     RUN(collider_moved_onto_resting_particle);

@@ -118,6 +118,7 @@ TEST(resting_on_incline_static) {
 }
 
 /* At rest on top of a sphere and in a box corner (three faces at once). */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(resting_on_sphere_top_and_in_box_corner) {
     ps_world *w = mk("rk4", 16, 2);
     if (!w) return;
@@ -146,6 +147,7 @@ TEST(resting_on_sphere_top_and_in_box_corner) {
     }
     test_world_free(w);
 }
+#endif
 
 /* A ball dropped from h0 with e = 0.5 bounces (first apex e^2 h0), then is at rest from
  * its analytic time to rest on, for thousands of steps. It also moves sideways at vx:
@@ -390,6 +392,7 @@ TEST(contact_force_in_the_force_column) {
  * step (to 1e-12 of R: the contact is put back on a curved surface), keep its period
  * to 0.5% (the zero crossings are sampled at the step, h / T ~ 0.4%, over 4 periods)
  * and its amplitude to 3% over 10 s. */
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(bead_in_a_spherical_bowl) {
     const double R = 1, th = 0.1, dt = 1.0 / 120;
     const double T = 2 * PI * sqrt(R / G) * (1 + th * th / 16);
@@ -427,17 +430,26 @@ TEST(bead_in_a_spherical_bowl) {
     CHECK(amp > 0.97 * R * sin(th) && amp < 1.001 * R * sin(th), "amplitude %g of %g", amp, R * sin(th));
     test_world_free(w);
 }
+#endif
 
 int main(void) {
     RUN(resting_on_floor_10k_steps);
     RUN(resting_on_incline_static);
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(resting_on_sphere_top_and_in_box_corner);
+#else
+    SKIP(resting_on_sphere_top_and_in_box_corner, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
     RUN(dropped_ball_comes_to_rest);
     RUN(friction_stopping_distance);
     RUN(incline_slides_with_coulomb_friction);
     RUN(incline_holds_when_friction_wins);
     RUN(static_friction_threshold);
     RUN(contact_force_in_the_force_column);
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(bead_in_a_spherical_bowl);
+#else
+    SKIP(bead_in_a_spherical_bowl, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
     END();
 }

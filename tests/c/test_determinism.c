@@ -83,7 +83,9 @@ static const ps_system_class pull_class = {
     .validate = pull_validate,
     .apply = pull_apply,
 };
+#ifndef PS_NO_SNAPSHOT
 static const ps_system_class *const classes[] = {&pull_class};
+#endif
 
 /* splitmix64 of the index: initial conditions that do not depend on any libc */
 static double u01(uint64_t i) {
@@ -184,6 +186,7 @@ TEST(same_hash_twice_in_one_process) {
 }
 
 /* Saved at step 150 and loaded into another world: the end state is the same. */
+#ifndef PS_NO_SNAPSHOT
 TEST(same_hash_through_a_snapshot) {
     uint64_t want = first;
     ps_world *a = scene_start();
@@ -207,10 +210,12 @@ TEST(same_hash_through_a_snapshot) {
           (unsigned long long)ps_world_state_hash(b), (unsigned long long)want);
     test_world_free(b);
 }
+#endif
 
 /* A step the guard refuses leaves the world as it was (DESIGN.md section 6), the
  * random stream included: flock_post's noise draws from it during the step. Reference:
  * a twin world that never tried the step. Exact comparison (same build, same inputs). */
+#ifndef PS_NO_FLOCK
 TEST(refused_step_gives_back_the_random_stream) {
     ps_world *w[2];
     for (int k = 0; k < 2; k++) {
@@ -244,11 +249,20 @@ TEST(refused_step_gives_back_the_random_stream) {
     test_world_free(w[0]);
     test_world_free(w[1]);
 }
+#endif
 
 int main(void) {
     RUN(golden_hash);
     RUN(same_hash_twice_in_one_process);
+#ifndef PS_NO_SNAPSHOT
     RUN(same_hash_through_a_snapshot);
+#else
+    SKIP(same_hash_through_a_snapshot, "compiled out (PS_NO_SNAPSHOT)");
+#endif
+#ifndef PS_NO_FLOCK
     RUN(refused_step_gives_back_the_random_stream);
+#else
+    SKIP(refused_step_gives_back_the_random_stream, "needs the flock plugin (PS_NO_FLOCK)");
+#endif
     END();
 }

@@ -256,6 +256,7 @@ TEST(refused_step_emits_nothing) {
 }
 
 /* Save at step k, load into a fresh world, continue: bit-identical, counters too. */
+#ifndef PS_NO_SNAPSHOT
 TEST(snapshot_roundtrip_continues) {
     static unsigned char buf[TEST_N(262144, 131072)];
     ps_world *a = mk(9, 1);
@@ -298,6 +299,7 @@ TEST(snapshot_roundtrip_continues) {
     test_world_free(a);
     test_world_free(b);
 }
+#endif
 
 /* max_alive, the world's capacity and a lifetime shorter than a step: dropped and
  * counted, never an error. */
@@ -447,7 +449,11 @@ int main(void) {
     RUN(stream_positions_follow_emission_times);
     RUN(same_seed_same_hash);
     RUN(refused_step_emits_nothing);
+#ifndef PS_NO_SNAPSHOT
     RUN(snapshot_roundtrip_continues);
+#else
+    SKIP(snapshot_roundtrip_continues, "compiled out (PS_NO_SNAPSHOT)");
+#endif
     RUN(limits_drop_and_count);
     RUN(bad_input_changes_nothing);
     END();

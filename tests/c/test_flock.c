@@ -794,15 +794,18 @@ TEST(flock_bad_input) {
     CHECK(fingerprint(w) == h0, "world unchanged");
     CHECK(ps_find_system_class("flock") == &ps_flock_class, "registered");
     CHECK(ps_find_system_class("flock_post") == &ps_flock_post_class, "registered");
+#ifndef PS_NO_SNAPSHOT
     /* the load hook refuses bytes it does not know */
     unsigned char junk[4] = {9, 9, 9, 9};
     ps_reader rd = {junk, 4, 0, 0};
     CHECK_STATUS(ps_flock_class.load(s, w, &rd), PS_ERR_CORRUPT);
     ps_reader empty = {junk, 0, 0, 0};
     CHECK_STATUS(ps_flock_class.load(s, w, &empty), PS_ERR_CORRUPT);
+#endif
     test_world_free(w);
 }
 
+#ifndef PS_NO_SNAPSHOT
 TEST(flock_snapshot_continues_bit_identical) {
     /* save at step 15 of a run with two flocks (radius with inverse separation, and k
      * nearest on automatic cells) and a noisy flock_post (RK4, 2 sub-steps); load into a
@@ -850,6 +853,7 @@ TEST(flock_snapshot_continues_bit_identical) {
     test_world_free(w2);
     test_world_free(w);
 }
+#endif
 
 TEST(flock_grows_with_world) {
     /* a heap world that grows after the flock was added: the flock's grid grows at the
@@ -912,7 +916,11 @@ int main(void) {
     RUN(flock_speed_limits);
     RUN(flock_noise_deterministic_per_substep);
     RUN(flock_bad_input);
+#ifndef PS_NO_SNAPSHOT
     RUN(flock_snapshot_continues_bit_identical);
+#else
+    SKIP(flock_snapshot_continues_bit_identical, "compiled out (PS_NO_SNAPSHOT)");
+#endif
     RUN(flock_grows_with_world);
     END();
 }

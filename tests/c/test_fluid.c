@@ -563,6 +563,7 @@ TEST(fluid_hydrostatic_tank) {
 
 /* ---- the dam break -------------------------------------------------------------------- */
 
+#ifndef PS_COLLIDE_PLANES_ONLY
 TEST(fluid_dam_break_martin_moyce) {
     /* Martin & Moyce (1952), VALIDATION.md: a column of water of width a and height 2a
      * collapses; surge front Z = x/a against T = t sqrt(2g/a). Set-up: 2D, a = 0.5 m,
@@ -650,6 +651,7 @@ TEST(fluid_dam_break_martin_moyce) {
            100 * worst);
     test_world_free(w);
 }
+#endif
 
 /* ---- time step ------------------------------------------------------------------------ */
 
@@ -781,7 +783,7 @@ TEST(fluid_builders) {
     for (size_t i = before; i < ps_world_count(w); i++) {
         const ps_vec3 q = ps_world_positions(w)[i];
         if (q.x > 0 && q.x < 1 && q.y > 0) inside++;
-        if (!(ps_world_flags(w)[i] & PS_FLAG_PINNED)) unpinned++;
+        if (ps_world_inv_masses(w)[i] != 0) unpinned++;
     }
     CHECK(inside == 0 && unpinned == 0, "walls outside the box (%d) and pinned (%d)", inside, unpinned);
     /* bad arguments: nothing spawned */
@@ -885,18 +887,21 @@ TEST(fluid_bad_input) {
     CHECK_STATUS(ps_fluid_kernel(0, 3, 1, -1, &wv, &gv), PS_ERR_INVALID_ARG);
     CHECK_STATUS(ps_fluid_kernel(0, 3, 1, nan, &wv, &gv), PS_ERR_INVALID_ARG);
     CHECK_OK(ps_fluid_kernel(0, 3, 1, 0, NULL, NULL));
+#ifndef PS_NO_SNAPSHOT
     /* a damaged saved state */
     unsigned char junk[4] = {9, 9, 9, 9};
     ps_reader rd = {junk, sizeof junk, 0, 0};
     CHECK_STATUS(ps_fluid_class.load(fs, w, &rd), PS_ERR_CORRUPT);
     ps_reader empty = {junk, 0, 0, 0};
     CHECK_STATUS(ps_fluid_class.load(fs, w, &empty), PS_ERR_CORRUPT);
+#endif
     test_world_free(w);
 }
 
 /* ---- state, snapshots, memory ---------------------------------------------------------- */
 
 /* A small 2D dam break: NA x 2NA fluid in an open tank, gravity on group 1. */
+#ifndef PS_NO_SNAPSHOT
 static ps_system *small_dam(ps_world *w, int NA) {
     const double a = 0.3, dx = a / NA;
     ps_vec3 lo = v3(0, 0, 0), hi = v3(a, 2 * a, 0), thi = v3(3 * a, 2.5 * a, 0);
@@ -914,7 +919,9 @@ static ps_system *small_dam(ps_world *w, int NA) {
     ps_system_set_group(gs, 1);
     return fs;
 }
+#endif
 
+#ifndef PS_NO_SNAPSHOT
 TEST(fluid_snapshot_continues_bit_identical) {
     /* Reference (issue 3): save at step k, load into a fresh world (other capacity and
      * integrator), continue: the state hash equals the uninterrupted run's exactly (the
@@ -961,6 +968,7 @@ TEST(fluid_snapshot_continues_bit_identical) {
     CHECK(ps_world_state_hash(w3) == straight, "deterministic");
     test_world_free(w3);
 }
+#endif
 
 TEST(fluid_group_weight_and_growth) {
     /* The system acts on (and sees) its group only; weight scales the force exactly
@@ -1055,11 +1063,19 @@ int main(void) {
     RUN(fluid_matches_brute_force);
     RUN(fluid_momentum_conserved);
     RUN(fluid_hydrostatic_tank);
+#ifndef PS_COLLIDE_PLANES_ONLY
     RUN(fluid_dam_break_martin_moyce);
+#else
+    SKIP(fluid_dam_break_martin_moyce, "compiled out (PS_COLLIDE_PLANES_ONLY)");
+#endif
     RUN(fluid_max_dt_formula);
     RUN(fluid_builders);
     RUN(fluid_bad_input);
+#ifndef PS_NO_SNAPSHOT
     RUN(fluid_snapshot_continues_bit_identical);
+#else
+    SKIP(fluid_snapshot_continues_bit_identical, "compiled out (PS_NO_SNAPSHOT)");
+#endif
     RUN(fluid_group_weight_and_growth);
     END();
 }

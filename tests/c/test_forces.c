@@ -275,7 +275,7 @@ TEST(pinned_particles_do_not_move) {
             CHECK_OK(ps_row(w, ids[4], &r4));
             CHECK_OK(ps_row(w, ids[2], &r2));
             CHECK(ps_world_inv_masses(w)[r4] == 0 && ps_world_masses(w)[r4] == 7, "pinned: 1/m = 0");
-            CHECK((ps_world_flags(w)[r1] & PS_FLAG_PINNED) != 0, "pinned flag");
+            CHECK(ps_pinned(w, ids[1]) && !ps_pinned(w, ids[2]), "pinned query");
             ps_vec3 v1 = ps_world_velocities(w)[r1];
             CHECK(v1.x == 0 && v1.y == 0 && v1.z == 0, "pinning zeroes the velocity");
             ps_vec3 p1 = ps_world_positions(w)[r1], p4 = ps_world_positions(w)[r4];

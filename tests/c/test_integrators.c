@@ -490,12 +490,19 @@ TEST(energy_under_gravity) {
 }
 
 /* ---- chunked path = full path ----------------------------------------------------------
- * With every force local the world advances PS_CHUNK (256) rows at a time; a non-local
- * system makes it advance all rows at once. 1000 rows = 3 full chunks and a partial one.
+ * With every force local the world advances PS_CHUNK rows at a time (src/core/internal.h:
+ * 256, 64 in the no-heap build); a non-local system makes it advance all rows at once.
+ * 1000 rows = 3 full chunks of 256 and a partial one (15 of 64 and a partial one).
  * The per-row arithmetic is the same on both paths, so the states agree to round-off
  * (in fact bitwise); the probes show that each path was really taken. */
+#ifdef PS_NO_HEAP
+#define TEST_CHUNK 64
+#else
+#define TEST_CHUNK 256
+#endif
 TEST(chunked_equals_full) {
     enum { N = 1000 };
+    const long nchunks = (N + TEST_CHUNK - 1) / TEST_CHUNK;
     for (int k = 0; k < 4; k++) {
         ps_world *a = new_world(integrators[k], N), *b = new_world(integrators[k], N);
         CHECK(a && b, "worlds");
@@ -532,14 +539,15 @@ TEST(chunked_equals_full) {
         CHECK_OK(ps_world_set_guard(b, 0));
         probe_reset(N);
         for (int s = 0; s < 10; s++) CHECK_OK(ps_world_step(a, (ps_real)0.01, 1));
-        CHECK(probe.max_n <= 256 && !probe.saw_full && !probe.bad_rows && probe.min_n < 256,
+        CHECK(probe.max_n == TEST_CHUNK && !probe.saw_full && !probe.bad_rows &&
+              probe.min_n == N % TEST_CHUNK,
               "%s: chunked (max n %zu, min n %zu)", integrators[k], probe.max_n, probe.min_n);
         long chunk_calls = probe.calls;
         probe_reset(N);
         for (int s = 0; s < 10; s++) CHECK_OK(ps_world_step(b, (ps_real)0.01, 1));
         CHECK(probe.min_n == N && probe.saw_full && !probe.bad_rows, "%s: full path", integrators[k]);
-        CHECK(chunk_calls == 4 * probe.calls, "%s: 4 chunks per evaluation (%ld vs %ld)",
-              integrators[k], chunk_calls, probe.calls);
+        CHECK(chunk_calls == nchunks * probe.calls, "%s: %ld chunks per evaluation (%ld vs %ld)",
+              integrators[k], nchunks, chunk_calls, probe.calls);
         double worst = 0;
         for (int i = 0; i < N; i++) {
             ps_vec3 xa = ps_world_positions(a)[i], xb = ps_world_positions(b)[i];

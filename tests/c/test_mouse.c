@@ -254,6 +254,7 @@ TEST(bad_input_rejected) {
     test_world_free(w);
 }
 
+#ifndef PS_NO_SNAPSHOT
 static unsigned char snap_buf[2][32 * 1024];
 
 /* Save -> load -> continue with a held cloth corner: bit-identical hash, the same held
@@ -262,8 +263,8 @@ TEST(save_load_continue) {
     ps_world *w = mk("verlet", 64);
     ps_gravity_def gd = ps_gravity_def_default();
     CHECK_OK(ps_add_gravity(w, &gd, NULL));
-#ifndef PS_NO_SPRING
-    /* a 4 x 4 cloth when the build has springs, else 16 free particles */
+#if !defined(PS_NO_SPRING) && !defined(PS_NO_SPRING_BUILDERS)
+    /* a 4 x 4 cloth when the build has springs and their builders, else 16 free particles */
     ps_spring_def sd = ps_spring_def_default();
     sd.max_springs = 64;
     ps_system *springs;
@@ -337,6 +338,7 @@ TEST(save_load_continue) {
     CHECK(ps_mouse_held(m4) == ids[15], "hook round trip");
     test_world_free(w2);
 }
+#endif
 
 int main(void) {
     RUN(grab_picks_nearest);
@@ -344,7 +346,11 @@ int main(void) {
     RUN(despawn_and_rows);
     RUN(zero_length_and_energy);
     RUN(bad_input_rejected);
+#ifndef PS_NO_SNAPSHOT
     RUN(save_load_continue);
+#else
+    SKIP(save_load_continue, "compiled out (PS_NO_SNAPSHOT)");
+#endif
     END();
 }
 #endif

@@ -13,9 +13,14 @@
  *   (offset basis 0xcbf29ce484222325, prime 0x100000001b3) to forge headers.
  *
  * Standing rule (docs/reliability.md): every new system plugin adds its scene to
- * `scenes` below, so that it is saved and restored mid-run with every integrator. */
+ * `scenes` below, so that it is saved and restored mid-run with every integrator.
+ *
+ * A firmware build without snapshots (-DPS_NO_SNAPSHOT, snapshot.h) has none of this:
+ * the program then only says so. */
 #include <stdlib.h>
 #include "check.h"
+
+#ifndef PS_NO_SNAPSHOT
 
 /* ---- a user plugin with state, a column and save/load hooks ------------------- */
 
@@ -229,6 +234,7 @@ static void scene_colliders(ps_world *w) {
     ps_plane_def pl = ps_plane_def_default();
     pl.friction = (ps_real)0.3;
     CHECK_OK(ps_add_plane(w, &pl, NULL));
+#ifndef PS_COLLIDE_PLANES_ONLY /* (collide.h) */
     ps_sphere_def sp = ps_sphere_def_default();
     sp.center = v3(0, 2, 0);
     sp.radius = (ps_real)0.5;
@@ -237,6 +243,7 @@ static void scene_colliders(ps_world *w) {
     bx.lo = v3(-3, -1, -3);
     bx.hi = v3(3, 6, 3);
     CHECK_OK(ps_add_box(w, &bx, NULL));
+#endif
 }
 /* Flocking forces and the post phase's noise (draws from the random stream). */
 static void scene_flock(ps_world *w) {
@@ -584,7 +591,7 @@ TEST(forged_defects_get_precise_statuses) {
     if (!n || !t) { test_world_free(t); return; }
     size_t tn = save(t, snap_b);
     struct { const char *what; ps_status want; } cases[] = {
-        {"version 2", PS_ERR_CORRUPT},          {"other precision", PS_ERR_UNSUPPORTED},
+        {"version 1 (old)", PS_ERR_CORRUPT},          {"other precision", PS_ERR_UNSUPPORTED},
         {"big-endian flag", PS_ERR_UNSUPPORTED}, {"unknown flag", PS_ERR_CORRUPT},
         {"unknown class", PS_ERR_NOT_FOUND},     {"unknown integrator", PS_ERR_NOT_FOUND},
         {"trailing payload", PS_ERR_CORRUPT},    {"bad magic", PS_ERR_CORRUPT},
@@ -594,7 +601,7 @@ TEST(forged_defects_get_precise_statuses) {
         size_t len = n, at;
         memcpy(work, snap_a, n);
         switch (c) {
-        case 0: put_u32(work + 4, 2); break;
+        case 0: put_u32(work + 4, 1); break; /* the format before the id map of v2 */
         case 1: put_u32(work + 8, sizeof(ps_real) == 8 ? 4 : 8); break;
         case 2: put_u32(work + 12, 1); break;
         case 3: put_u32(work + 12, 2); break;
@@ -806,7 +813,12 @@ TEST(out_of_memory_changes_nothing) {
 }
 #endif
 
+#endif /* PS_NO_SNAPSHOT */
+
 int main(void) {
+#ifdef PS_NO_SNAPSHOT
+    SKIP(test_snapshot, "compiled out (PS_NO_SNAPSHOT)");
+#else
     RUN(roundtrip_continues_bit_identical);
     RUN(load_replaces_a_busy_world);
     RUN(truncated_rejected_at_every_length);
@@ -819,5 +831,6 @@ int main(void) {
 #ifndef PS_NO_HEAP
     RUN(out_of_memory_changes_nothing);
 #endif
+#endif /* PS_NO_SNAPSHOT */
     END();
 }

@@ -82,7 +82,7 @@ static uint64_t table_print(ps_world *w, ps_system *s) {
     h = fnv(h, ps_world_positions(w), c * sizeof(ps_vec3));
     h = fnv(h, ps_world_velocities(w), c * sizeof(ps_vec3));
     h = fnv(h, ps_world_ids(w), c * sizeof(ps_id));
-    h = fnv(h, ps_world_flags(w), c * sizeof(uint32_t));
+    h = fnv(h, ps_world_inv_masses(w), c * sizeof(ps_real));
     return h;
 }
 
@@ -138,6 +138,33 @@ static uint32_t lcg_state = 12345u;
 static double rnd(void) {
     lcg_state = lcg_state * 1664525u + 1013904223u;
     return (double)(lcg_state >> 8) / 8388608.0 - 1.0;
+}
+
+/* ps_chain; in a build without the builders (-DPS_NO_SPRING_BUILDERS, spring.h) the same
+ * particles and springs from ps_spawn and ps_springs_add_uniform, in the same order and
+ * at the same positions: the tests that use it are about the springs, not the builder. */
+static ps_status chain(ps_world *w, ps_system *s, size_t n, const ps_vec3 *start,
+                       const ps_vec3 *end, ps_real ks, ps_real kd, ps_real mass, ps_id *ids,
+                       size_t *first) {
+#ifndef PS_NO_SPRING_BUILDERS
+    return ps_chain(w, s, n, start, end, ks, kd, mass, ids, first);
+#else
+    const size_t f = ps_springs_count(s);
+    const ps_real last = (ps_real)(n - 1);
+    ps_status st = PS_OK;
+    for (size_t k = 0; k < n && st == PS_OK; k++) {
+        ps_real t = (ps_real)k / last, u = 1 - t;
+        ps_vec3 p;
+        p.x = u * start->x + t * end->x;
+        p.y = u * start->y + t * end->y;
+        p.z = u * start->z + t * end->z;
+        st = ps_spawn(w, &p, NULL, mass, &ids[k]);
+    }
+    for (size_t k = 0; k + 1 < n && st == PS_OK; k++)
+        st = ps_springs_add_uniform(s, 1, &ids[k], ks, kd, NULL);
+    if (st == PS_OK && first) *first = f;
+    return st;
+#endif
 }
 
 /* ---- the force law against closed forms ------------------------------------------ */
@@ -206,7 +233,7 @@ TEST(chain_normal_modes) {
         ps_id ids[N + 2];
         ps_vec3 start = v3(0, 0, 0), end = v3((N + 1) * a, 0, 0);
         size_t first = 99;
-        CHECK_OK(ps_chain(w, s, N + 2, &start, &end, (ps_real)k, 0, (ps_real)m, ids, &first));
+        CHECK_OK(chain(w, s, N + 2, &start, &end, (ps_real)k, 0, (ps_real)m, ids, &first));
         CHECK(first == 0 && ps_springs_count(s) == N + 1, "chain springs %zu", ps_springs_count(s));
         CHECK_OK(ps_set_pinned(w, ids[0], 1));
         CHECK_OK(ps_set_pinned(w, ids[N + 1], 1));
@@ -259,7 +286,7 @@ TEST(hanging_chain_static_length) {
     CHECK_OK(ps_add_drag(w, &dd, NULL));
     ps_id ids[N + 1];
     ps_vec3 top = v3(0, 0, 0), bottom = v3(0, -N * r, 0);
-    CHECK_OK(ps_chain(w, s, N + 1, &top, &bottom, (ps_real)ks, 0, (ps_real)m, ids, NULL));
+    CHECK_OK(chain(w, s, N + 1, &top, &bottom, (ps_real)ks, 0, (ps_real)m, ids, NULL));
     CHECK_OK(ps_set_pinned(w, ids[0], 1));
     for (int k = 0; k < 12500; k++) CHECK_OK(ps_world_step(w, (ps_real)2e-3, 1));
     const ps_vec3 *x = ps_world_positions(w);
@@ -278,6 +305,7 @@ TEST(hanging_chain_static_length) {
 /* ---- invariants ------------------------------------------------------------------ */
 
 /* A free 3 x 3 cloth (26 springs, no pins, no gravity), shaken with random velocities. */
+#ifndef PS_NO_SPRING_BUILDERS
 static ps_world *shaken_cloth(const char *integrator, ps_real kd, ps_system **out_s) {
     ps_world *w = mk(integrator, 16);
     ps_system *s = springs(w, 64);
@@ -300,6 +328,7 @@ static ps_world *shaken_cloth(const char *integrator, ps_real kd, ps_system **ou
     *out_s = s;
     return w;
 }
+#endif
 
 /* Undamped network, velocity Verlet, 10^5 steps of h = 1e-3 (omega_max h ~ 0.05):
  * Verlet's energy error is an O((omega h)^2) oscillation with no trend (measured 4e-5 E0).
@@ -310,6 +339,7 @@ static ps_world *shaken_cloth(const char *integrator, ps_real kd, ps_system **ou
  * Float: positions carry ~1e-7 m of rounding on 0.5 m springs, which is noise of ~1e-3
  * of these small energies (measured 7e-4), so 3e-3; the drift walks ~sqrt(1e5) 1e-7
  * (measured 4e-6), so 1e-3. */
+#ifndef PS_NO_SPRING_BUILDERS
 TEST(energy_bounded_verlet) {
     ps_system *s;
     ps_world *w = shaken_cloth("verlet", 0, &s);
@@ -333,11 +363,13 @@ TEST(energy_bounded_verlet) {
           total_energy(w), E0);
     test_world_free(w);
 }
+#endif
 
 /* With damping dE/dt = -sum kd (dv.l/|l|)^2 <= 0. RK4 at h = 1e-3: its own energy error
  * per step is ~ (omega h)^6 E ~ 1e-12 E, so no step may raise E by more than 1e-10 E0,
  * while 3000 steps must remove a real part of it (damping time m / kd ~ 1 s).
  * Float: one step changes E by rounding ~1e-7 E0, so 1e-5. */
+#ifndef PS_NO_SPRING_BUILDERS
 TEST(energy_never_rises_damped) {
     ps_system *s;
     ps_world *w = shaken_cloth("rk4", (ps_real)0.05, &s);
@@ -353,11 +385,13 @@ TEST(energy_never_rises_damped) {
     CHECK(prev < 0.9 * E0, "damping removed energy: %.6g of %.6g", prev, E0);
     test_world_free(w);
 }
+#endif
 
 /* Internal springs alone: F_b = -F_a, so the total momentum sum m v is unchanged up to
  * round-off, for every integrator and with damping. 1000 steps; the bound is 1e-12 of
  * sum m |v| (double) and 1e-5 (float): many ulps of headroom, far below any real leak
  * (a one-sided force of the size of these springs changes P by ~1e-1 in this time). */
+#ifndef PS_NO_SPRING_BUILDERS
 TEST(momentum_conserved) {
     const char *integ[3] = {"symplectic_euler", "verlet", "rk4"};
     for (int q = 0; q < 3; q++) {
@@ -386,6 +420,7 @@ TEST(momentum_conserved) {
         test_world_free(w);
     }
 }
+#endif
 
 /* A damped 3-particle chain hanging off a pinned anchor at the origin, spinning in 3D,
  * no gravity. Every force is central (anchor spring along x, internal springs along
@@ -401,7 +436,7 @@ TEST(angular_momentum_pinned_anchor) {
         ps_system *s = springs(w, 8);
         ps_id ids[4];
         ps_vec3 a = v3(0, 0, 0), b = v3(0.9, 0.3, -0.3);
-        CHECK_OK(ps_chain(w, s, 4, &a, &b, 30, (ps_real)0.2, (ps_real)0.1, ids, NULL));
+        CHECK_OK(chain(w, s, 4, &a, &b, 30, (ps_real)0.2, (ps_real)0.1, ids, NULL));
         CHECK_OK(ps_set_pinned(w, ids[0], 1));
         ps_vec3 *v = ps_world_velocities(w);
         v[row_of(w, ids[1])] = v3(0.0, 0.2, 0.5);
@@ -489,7 +524,7 @@ TEST(despawn_removes_springs) {
     ps_system *s = springs(w, 16);
     ps_id p[7];
     ps_vec3 a = v3(0, 0, 0), b = v3(3, 0, 0);
-    CHECK_OK(ps_chain(w, s, 6, &a, &b, 20, (ps_real)0.3, 1, p, NULL)); /* springs 0..4 */
+    CHECK_OK(chain(w, s, 6, &a, &b, 20, (ps_real)0.3, 1, p, NULL)); /* springs 0..4 */
     ps_vec3 lone = v3(5, 5, 5);
     CHECK_OK(ps_spawn(w, &lone, NULL, 1, &p[6])); /* no springs */
     ps_id extra[4] = {p[0], p[5], p[3], p[6]};
@@ -557,7 +592,7 @@ TEST(many_despawns) {
     ps_system *s = springs(w, 128);
     ps_id p[40];
     ps_vec3 a = v3(0, 0, 0), b = v3(8, 0, 0);
-    CHECK_OK(ps_chain(w, s, 40, &a, &b, 10, (ps_real)0.2, 1, p, NULL));
+    CHECK_OK(chain(w, s, 40, &a, &b, 10, (ps_real)0.2, 1, p, NULL));
     for (int i = 0; i + 3 < 40; i++) CHECK_OK(ps_springs_add_uniform(s, 1, (ps_id[]){p[i], p[i + 3]}, 5, 0, NULL));
     CHECK(ps_springs_count(s) == 39 + 37, "springs %zu", ps_springs_count(s));
     lcg_state = 17u;
@@ -776,12 +811,14 @@ TEST(capacity) {
     /* a second spring system finds no room in the arena: refused, world unchanged */
     CHECK_STATUS(ps_add_springs(w, &sd, NULL), PS_ERR_CAPACITY);
     CHECK(ps_world_system_count(w) == 1, "one system");
+#ifndef PS_NO_SPRING_BUILDERS
     /* builders refuse too, with nothing spawned */
     ps_id cids[8];
     ps_vec3 a = v3(0, 1, 0), b = v3(1, 1, 0);
     size_t count = ps_world_count(w);
     CHECK_STATUS(ps_chain(w, s, 3, &a, &b, 1, 0, 1, cids, NULL), PS_ERR_CAPACITY);
     CHECK(ps_world_count(w) == count && ps_springs_count(s) == 4, "chain left nothing");
+#endif
     CHECK_OK(ps_world_step(w, (ps_real)1e-3, 1));
     ps_world_destroy(w);
 #ifndef PS_NO_HEAP
@@ -850,6 +887,7 @@ TEST(sort_by_rows) {
  * (nx-2) ny + nx (ny-2) bend; rests are the current lengths (forces zero without
  * gravity, up to the rounding of one subtraction); springs are ordered by row of a;
  * the pin mask pins exactly the asked corners / edges. Exact checks. */
+#ifndef PS_NO_SPRING_BUILDERS
 TEST(cloth_builder) {
     ps_world *w = mk("verlet", 64);
     ps_system *s = springs(w, 256);
@@ -867,14 +905,14 @@ TEST(cloth_builder) {
     CHECK(first == 0 && ns == ps_cloth_spring_count(&cd) && ps_springs_count(s) == ns,
           "springs %zu", ns);
     const ps_vec3 *x = ps_world_positions(w);
-    const uint32_t *fl = ps_world_flags(w);
+    const ps_real *im = ps_world_inv_masses(w);
     for (unsigned j = 0; j < 4; j++)
         for (unsigned i = 0; i < 5; i++) {
             size_t r = row_of(w, ids[j * 5 + i]);
             CHECK(x[r].x == (ps_real)(1 + 0.25 * i) && x[r].y == (ps_real)(2 - 0.25 * j) && x[r].z == 0,
                   "particle (%u, %u) placed", i, j);
             int want = (i == 0 && j == 0) || j == 3;
-            CHECK(((fl[r] & PS_FLAG_PINNED) != 0) == want, "pin of (%u, %u)", i, j);
+            CHECK((im[r] == 0) == want && ps_pinned(w, ids[j * 5 + i]) == want, "pin of (%u, %u)", i, j);
         }
     size_t prev = 0;
     for (size_t k = 0; k < ns; k++) {
@@ -926,13 +964,17 @@ TEST(cloth_builder) {
     CHECK(table_print(w, s) == before, "bad chains changed something");
     test_world_free(w);
 }
+#endif
 
 /* ---- snapshots ---------------------------------------------------------------------- */
 
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
 static unsigned char snap_buf[2][32 * 1024];
+#endif
 
 /* A hanging cloth with gravity and drag, a despawn before the save so that rows moved
  * and springs were dropped. */
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
 static ps_world *snapshot_scene(void) {
     ps_world *w = mk("verlet", 64);
     ps_system *s = springs(w, 128);
@@ -949,10 +991,12 @@ static ps_world *snapshot_scene(void) {
     CHECK_OK(ps_despawn(w, ids[8]));
     return w;
 }
+#endif
 
 /* Save at step k, load into a fresh world, continue: the state hash equals the
  * uninterrupted run's bit for bit (issue 3). Damaged bytes are refused and the target
  * world's hash is unchanged. The hooks themselves refuse damaged tables. */
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
 TEST(save_load_continue) {
     ps_world *w = snapshot_scene();
     size_t len = 0;
@@ -1020,14 +1064,27 @@ TEST(save_load_continue) {
     CHECK(ps_spring_class.load(s5, w2, &shortr) != PS_OK, "truncated table refused");
     test_world_free(w2);
 }
+#endif
 
 int main(void) {
     RUN(damped_spring_closed_form);
     RUN(chain_normal_modes);
     RUN(hanging_chain_static_length);
+#ifndef PS_NO_SPRING_BUILDERS
     RUN(energy_bounded_verlet);
+#else
+    SKIP(energy_bounded_verlet, "compiled out (PS_NO_SPRING_BUILDERS)");
+#endif
+#ifndef PS_NO_SPRING_BUILDERS
     RUN(energy_never_rises_damped);
+#else
+    SKIP(energy_never_rises_damped, "compiled out (PS_NO_SPRING_BUILDERS)");
+#endif
+#ifndef PS_NO_SPRING_BUILDERS
     RUN(momentum_conserved);
+#else
+    SKIP(momentum_conserved, "compiled out (PS_NO_SPRING_BUILDERS)");
+#endif
     RUN(angular_momentum_pinned_anchor);
     RUN(energy_and_forces_match_reference);
     RUN(despawn_removes_springs);
@@ -1037,8 +1094,16 @@ int main(void) {
     RUN(bad_input_rejected);
     RUN(capacity);
     RUN(sort_by_rows);
+#ifndef PS_NO_SPRING_BUILDERS
     RUN(cloth_builder);
+#else
+    SKIP(cloth_builder, "compiled out (PS_NO_SPRING_BUILDERS)");
+#endif
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
     RUN(save_load_continue);
+#else
+    SKIP(save_load_continue, "compiled out (PS_NO_SNAPSHOT or PS_NO_SPRING_BUILDERS)");
+#endif
     END();
 }
 #endif

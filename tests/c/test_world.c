@@ -38,7 +38,6 @@ static uint64_t fingerprint(ps_world *w) {
     h = fnv(h, ps_world_velocities(w), n * sizeof(ps_vec3));
     h = fnv(h, ps_world_masses(w), n * sizeof(ps_real));
     h = fnv(h, ps_world_inv_masses(w), n * sizeof(ps_real));
-    h = fnv(h, ps_world_flags(w), n * sizeof(uint32_t));
     h = fnv(h, ps_world_groups(w), n * sizeof(uint32_t));
     h = fnv(h, ps_world_ids(w), n * sizeof(ps_id));
     return h;
@@ -124,7 +123,7 @@ TEST(spawn_single_and_batch) {
     CHECK(vec_eq(ps_world_positions(w)[0], p) && vec_eq(ps_world_velocities(w)[0], v), "x, v");
     CHECK(ps_world_masses(w)[0] == (ps_real)2.5 && ps_world_inv_masses(w)[0] == (ps_real)0.4,
           "m, 1/m");
-    CHECK(ps_world_groups(w)[0] == 1u && ps_world_flags(w)[0] == 0u, "default group 1, no flags");
+    CHECK(ps_world_groups(w)[0] == 1u && !ps_pinned(w, a), "default group 1, not pinned");
     CHECK(ps_world_ids(w)[0] == a, "id column");
 
     /* vel NULL: zero velocity */
@@ -207,7 +206,7 @@ static void check_all(ps_world *w, const expect *e, int n, int tag_col, int rgb_
         CHECK(ps_world_masses(w)[r] == e[i].m, "mass, particle %d", i);
         CHECK(ps_world_inv_masses(w)[r] == (e[i].pinned ? 0 : 1 / e[i].m), "inverse mass %d", i);
         CHECK(ps_world_groups(w)[r] == e[i].groups, "groups, particle %d", i);
-        CHECK(((ps_world_flags(w)[r] & PS_FLAG_PINNED) != 0) == e[i].pinned, "flags %d", i);
+        CHECK(ps_pinned(w, e[i].id) == e[i].pinned, "pinned %d", i);
         CHECK(tag[r] == e[i].tag, "plugin column 'tag', particle %d", i);
         CHECK(memcmp(rgb + 3 * r, e[i].rgb, 3) == 0, "plugin column 'rgb', particle %d", i);
     }
@@ -380,8 +379,8 @@ TEST(despawn_batch_all_or_nothing) {
     CHECK_OK(ps_despawn_batch(w, 3, ok));
     CHECK(ps_world_count(w) == 3, "count %zu", ps_world_count(w));
     for (size_t r = 0; r < 3; r++) {
-        uint32_t f = ps_world_flags(w)[r];
-        CHECK(f == 0u || f == PS_FLAG_PINNED, "row %zu flags %u", r, (unsigned)f);
+        size_t back = 99;
+        CHECK(ps_row(w, ps_world_ids(w)[r], &back) == PS_OK && back == r, "row %zu maps back", r);
     }
     test_world_free(w);
 }
@@ -550,6 +549,143 @@ TEST(arena_bytes_exact) {
     d.capacity = 0;
     CHECK(ps_world_bytes(&d) == 0, "invalid def: 0 bytes");
     CHECK(ps_world_bytes(NULL) == 0, "NULL def: 0 bytes");
+}
+
+/* def.local_only (world.h): the arena keeps only the per-particle data every world needs
+ * -- x, v (3 reals each), m, 1/m, the 32-bit group mask, the 64-bit id and the slot's
+ * 32-bit row -- with no force column and no whole-state integrator scratch. Reference:
+ * that list (world.h, DESIGN.md section 2), so the per-particle bytes are exact: 48 in the
+ * float build and 80 in double, the issue-4 goals being 48 and 96. Whole-state systems
+ * and integrators are refused and change nothing, and the dynamics are bit-for-bit those
+ * of an ordinary world (both advance the rows in chunks with the same arithmetic). */
+static size_t per_particle(ps_world_def d) {
+    d.capacity = 64; /* 64 * any element size is a multiple of the 64-byte block alignment */
+    size_t a = ps_world_bytes(&d);
+    d.capacity = 128;
+    size_t b = ps_world_bytes(&d);
+    return a && b > a ? (b - a) / 64 : 0;
+}
+
+static void local_scene(ps_world *w, ps_id *held) {
+    ps_vec3 p[300], v[300];
+    for (int i = 0; i < 300; i++) {
+        p[i] = v3(0.01 * i, 1 + 0.003 * (i % 17), -0.02 * (i % 5));
+        v[i] = v3(0.1 * (i % 3), 0.5, -0.05 * (i % 7));
+    }
+    ps_id ids[300];
+    CHECK_OK(ps_spawn_batch(w, 300, p, v, NULL, NULL, ids));
+    ps_gravity_def g = ps_gravity_def_default();
+    ps_drag_def dr = ps_drag_def_default();
+    dr.kd = (ps_real)0.3;
+    ps_wind_def wi = ps_wind_def_default();
+    CHECK_OK(ps_add_gravity(w, &g, NULL));
+    CHECK_OK(ps_add_drag(w, &dr, NULL));
+    CHECK_OK(ps_add_wind(w, &wi, NULL));
+#ifndef PS_NO_MOUSE
+    ps_mouse_def md = ps_mouse_def_default();
+    ps_system *m = NULL;
+    CHECK_OK(ps_add_mouse(w, &md, &m));
+    ps_id got = PS_NULL_ID;
+    ps_vec3 to = v3(0.5, 2, 0);
+    if (m) CHECK_OK(ps_mouse_grab(m, &p[260], (ps_real)1e-3, &got));
+    if (m) CHECK_OK(ps_mouse_move(m, &to));
+    CHECK(got == ids[260], "grabbed");
+#endif
+    *held = ids[260];
+}
+
+TEST(local_only_worlds) {
+    ps_world_def d = ps_world_def_default();
+    d.guard = 0;
+    d.local_only = 1;
+    const size_t minimal = 2 * sizeof(ps_vec3) + 2 * sizeof(ps_real) + 4 + 8 + 4;
+    CHECK(per_particle(d) == minimal, "local_only, guard off: %zu bytes per particle, want %zu",
+          per_particle(d), minimal);
+    CHECK(minimal == (sizeof(ps_real) == 4 ? 48u : 80u), "the issue-4 figure: %zu", minimal);
+    d.integrator = "rk4";
+    CHECK(per_particle(d) == minimal, "rk4 needs no more (its scratch is per chunk)");
+    d.guard = 1;
+    CHECK(per_particle(d) == minimal + 2 * sizeof(ps_vec3), "the guard adds x and v backups");
+    ps_world_def o = d;
+    o.local_only = 0;
+    CHECK(per_particle(o) == minimal + 2 * sizeof(ps_vec3) + 5 * sizeof(ps_vec3),
+          "an ordinary rk4 world adds the force column and 4 scratch arrays");
+    ps_world_def gd = d;
+    gd.integrator = "gsl:rk8pd";
+    CHECK(ps_world_bytes(&gd) == 0, "no whole-state integrator in a local_only def");
+    ps_world *bad = NULL;
+    CHECK(ps_world_init(arena, sizeof arena, &gd, &bad) != PS_OK && bad == NULL, "refused");
+
+    /* an arena world of exactly ps_world_bytes */
+    d.integrator = "verlet";
+    d.guard = 1;
+    d.capacity = 400;
+#ifndef PS_NO_MOUSE
+    d.arena_extra = ps_mouse_arena_bytes();
+#endif
+    size_t need = ps_world_bytes(&d);
+    CHECK(need > 0 && need <= sizeof arena, "bytes %zu", need);
+    if (!(need > 0 && need <= sizeof arena)) return;
+    ps_world *w = NULL;
+    CHECK_OK(ps_world_init(arena, need, &d, &w));
+    if (!w) return;
+    ps_id held_a, held_b;
+    local_scene(w, &held_a);
+    CHECK(ps_world_forces(w) == NULL, "no force column");
+    CHECK_STATUS(ps_world_compute_forces(w), PS_ERR_UNSUPPORTED);
+    size_t nsys = ps_world_system_count(w);
+    CHECK_STATUS(ps_world_set_integrator(w, "gsl:rk8pd"), PS_ERR_UNSUPPORTED);
+    CHECK(strcmp(ps_world_integrator(w), "verlet") == 0, "integrator kept");
+#ifndef PS_NO_SPRING
+    ps_spring_def sd = ps_spring_def_default();
+    ps_system *sp = NULL;
+    CHECK_STATUS(ps_add_springs(w, &sd, &sp), PS_ERR_UNSUPPORTED);
+    CHECK(sp == NULL && strstr(ps_world_last_error(w), "local_only") != NULL, "%s",
+          ps_world_last_error(w));
+#endif
+#ifndef PS_NO_FLOCK
+    ps_flock_def fd = ps_flock_def_default();
+    CHECK_STATUS(ps_add_flock(w, &fd, NULL), PS_ERR_UNSUPPORTED);
+#endif
+    CHECK(ps_world_system_count(w) == nsys, "nothing added");
+    CHECK_OK(ps_world_set_integrator(w, "rk4"));
+
+    /* the same scene in an ordinary world: the same bits after every step */
+    ps_world_def od = ps_world_def_default();
+    od.integrator = "rk4";
+    od.capacity = 400;
+    ps_world *u = test_world(&od);
+    CHECK(u != NULL, "ordinary world");
+    if (u) {
+        local_scene(u, &held_b);
+        for (int k = 0; k < 40; k++) {
+            CHECK_OK(ps_world_step(w, (ps_real)(1.0 / 60), 2));
+            CHECK_OK(ps_world_step(u, (ps_real)(1.0 / 60), 2));
+        }
+        CHECK(ps_world_state_hash(w) == ps_world_state_hash(u), "bit-identical to an ordinary world");
+#ifndef PS_NO_SNAPSHOT
+        /* snapshots go both ways (the force column is scratch: zeros from local_only) */
+        static unsigned char snap[1u << 16];
+        size_t len = 0;
+        CHECK_OK(ps_world_save(w, snap, sizeof snap, &len));
+        test_world_free(u);
+        u = test_world(&od);
+        if (u) {
+            CHECK_OK(ps_world_load(u, snap, len));
+            CHECK(ps_world_state_hash(u) == ps_world_state_hash(w), "local_only -> ordinary");
+            CHECK_OK(ps_world_step(u, (ps_real)(1.0 / 60), 2));
+            CHECK_OK(ps_world_step(w, (ps_real)(1.0 / 60), 2));
+            CHECK(ps_world_state_hash(u) == ps_world_state_hash(w), "and they go on together");
+            CHECK_OK(ps_world_save(u, snap, sizeof snap, &len));
+            CHECK_OK(ps_world_load(w, snap, len));
+            CHECK(ps_world_state_hash(u) == ps_world_state_hash(w), "ordinary -> local_only");
+            CHECK(ps_world_forces(w) == NULL, "still no force column");
+        }
+#endif
+        test_world_free(u);
+    }
+    (void)held_b;
+    ps_world_destroy(w);
 }
 
 /* A full arena answers PS_ERR_CAPACITY and nothing changes. */
@@ -894,6 +1030,7 @@ int main(void) {
     RUN(allocator_pairs_and_failures);
     RUN(arena_bytes_exact);
     RUN(arena_full);
+    RUN(local_only_worlds);
     RUN(bad_defs);
     RUN(bad_arguments_change_nothing);
     RUN(nonfinite_guard);

@@ -486,7 +486,6 @@ static void check_world(ps_world *w) {
     size_t n = ps_world_count(w);
     const ps_id *rid = ps_world_ids(w);
     const ps_real *m = ps_world_masses(w), *im = ps_world_inv_masses(w);
-    const uint32_t *fl = ps_world_flags(w);
     FZ_ASSERT(n <= ps_world_capacity(w), "count %zu > capacity %zu", n, ps_world_capacity(w));
     for (size_t r = 0; r < n; r++) {
         size_t row = (size_t)-1;
@@ -494,7 +493,7 @@ static void check_world(ps_world *w) {
         FZ_ASSERT(ps_row(w, rid[r], &row) == PS_OK && row == r, "row %zu's id maps to %zu", r, row);
         FZ_ASSERT(isfinite(m[r]) && m[r] > 0, "row %zu mass %g", r, (double)m[r]);
         FZ_ASSERT(im[r] == 0 || (im[r] == 1 / m[r] && isfinite(im[r])), "row %zu inverse mass", r);
-        FZ_ASSERT(!(fl[r] & PS_FLAG_PINNED) || im[r] == 0, "row %zu pinned, inverse mass", r);
+        FZ_ASSERT(ps_pinned(w, rid[r]) == (im[r] == 0), "row %zu pinned, inverse mass", r);
     }
     for (size_t i = 0; i < nids; i++) {
         size_t row;
@@ -521,7 +520,7 @@ static size_t save_to(ps_world *w, unsigned char *buf) {
  * the force column (the integrator's scratch during a step, documented in world.h),
  * plugin columns (a collider's start-of-sub-step scratch) and the plugins' own saved
  * state (statistics, an evaluation counter: the core cannot roll those back). All the
- * rest -- x, v, masses, flags, groups, ids, the id map, settings, time, step count, the
+ * rest -- x, v, masses, groups, ids, the id map, settings, time, step count, the
  * random stream, each system's class, weight, group, params -- must be as before; and
  * the world must go on exactly as the one saved before the step (checked by stepping
  * both), so whatever was left changed is only scratch. */
@@ -530,13 +529,13 @@ static void blank_scratch(unsigned char *b, size_t len) {
     const size_t rb = sizeof(ps_real);
 #define FZ_NEED(n) do { if ((n) > len - p) return; } while (0)
 #define FZ_U32(v) do { FZ_NEED(4); v = (uint32_t)b[p] | (uint32_t)b[p + 1] << 8 | (uint32_t)b[p + 2] << 16 | (uint32_t)b[p + 3] << 24; p += 4; } while (0)
-    uint32_t lo, hi, nslots, ncols, nsys, n, es;
+    uint32_t lo, hi, nslots, nfree, ncols, nsys, n, es;
     if (len < 64) return;
     FZ_U32(lo);
     FZ_U32(hi);
     uint64_t count = (uint64_t)lo | (uint64_t)hi << 32;
     FZ_U32(nslots);
-    p += 4;
+    FZ_U32(nfree);
     FZ_U32(ncols);
     FZ_U32(nsys);
     p += 8;
@@ -545,14 +544,15 @@ static void blank_scratch(unsigned char *b, size_t len) {
     for (uint32_t c = 0; c < ncols; c++) {
         FZ_U32(n);
         FZ_NEED(n);
-        int force = c >= 8 || (n == 5 && memcmp(b + p, "force", 5) == 0);
+        int force = c >= 7 || (n == 5 && memcmp(b + p, "force", 5) == 0);
         p += n;
         FZ_U32(es);
         FZ_NEED(count * es);
         if (force) memset(b + p, 0, (size_t)(count * es));
         p += (size_t)(count * es);
     }
-    p += 8 * (size_t)nslots;
+    FZ_NEED(4 * (size_t)nslots + 8 * (size_t)nfree);
+    p += 4 * (size_t)nslots + 8 * (size_t)nfree; /* the id map */
     for (uint32_t i = 0; i < nsys; i++) {
         FZ_U32(n);
         p += n + 4 + rb + 8;
@@ -637,6 +637,7 @@ static ps_world *make_world(fz_in *in, int *arena) {
     if (((b0 >> 2) & 7) == 5) d.rtol = (ps_real)1e-6;
     d.max_systems = 4 + (b1 >> 4);
     d.arena_extra = (size_t)(b1 & 7) * 256;
+    d.local_only = ((b0 >> 2) & 7) >= 6; /* the second verlet and rk4: only local forces */
     ps_world *w = NULL;
     *arena = b0 & 1;
     fz_def = d;
@@ -968,6 +969,9 @@ static void run(const uint8_t *data, size_t size) {
         }
         case OP_OBSERVE: {
             st = ps_world_compute_forces(w);
+            if (fz_def.local_only)
+                FZ_ASSERT(st == PS_ERR_UNSUPPORTED && ps_world_forces(w) == NULL,
+                          "a local_only world has no force column: %s", ps_status_str(st));
             (void)ps_world_kinetic_energy(w);
             (void)ps_world_potential_energy(w);
             (void)ps_world_random_u64(w);

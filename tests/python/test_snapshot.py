@@ -458,8 +458,8 @@ def _damaged(data):
     out.append(("LPSN and random", b"LPSN" + rng.integers(0, 256, n - 4, dtype=np.uint8).tobytes(),
                 lp.CorruptError))
     v = bytearray(data)
-    v[4:8] = (2).to_bytes(4, "little")
-    out.append(("version 2, valid checksum", _resealed(v), lp.CorruptError))
+    v[4:8] = (1).to_bytes(4, "little")  # the format before version 2's id map
+    out.append(("version 1, valid checksum", _resealed(v), lp.CorruptError))
     p = bytearray(data)
     p[8:12] = (4 if lp.PRECISION == "double" else 8).to_bytes(4, "little")
     out.append(("other precision, valid checksum", _resealed(p), lp.UnsupportedError))

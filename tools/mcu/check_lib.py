@@ -12,12 +12,17 @@
    group per plugin (systems/<name>.o and its parts systems/<name>_*.o). The .text
    (code) of core + spatial + integrators must be at most --budget-base bytes, that of
    each plugin at most --budget-plugin, and (--budget-total, given for the default
-   plugin set) the sum at most that. .rodata, .data and .bss are printed too, and
-   (--goal) the issue's goal figure.
+   plugin set) the sum at most that. .rodata, .data and .bss are printed too.
+3. Goal (--goal G --goal-plugins "a b"): the .text of core + integrators + those plugins
+   (not spatial: none of the goal plugins uses the neighbour grid). Printed for every
+   build; with --goal-check (the goal configuration: those plugins with the build
+   switches named by --switches) it must be at most G, and every goal plugin must be
+   in the build; --goal-warn reports a goal not met without failing.
 
 Exit status 0 when every check passes, 1 otherwise (with the reasons on stdout).
 Usage: check_lib.py --lib LIB.a [--objdir DIR --budget-base B --budget-plugin P
-                    [--budget-total T] [--goal G --goal-plugins "a b"] [OBJ.o ...]]
+                    [--budget-total T] [--goal G --goal-plugins "a b" [--goal-check
+                    [--goal-warn] --switches "PS_X PS_Y"]] [OBJ.o ...]]
                     [--map PROGRAM.map] [--nm NM --size SIZE]
 """
 import argparse
@@ -131,7 +136,8 @@ def list_objects(objdir, objs):
     return sorted(out)
 
 
-def check_size(size, objdir, objs, base_budget, plugin_budget, total_budget, goal, goal_plugins):
+def check_size(size, objdir, objs, base_budget, plugin_budget, total_budget, goal, goal_plugins,
+               goal_check=False, switches=(), goal_warn=False):
     groups = {}
     rel = {p: os.path.relpath(p, objdir).replace(os.sep, "/") for p in list_objects(objdir, objs)}
     stems = {os.path.splitext(r.split("/")[-1])[0] for r in rel.values() if r.startswith("systems/")}
@@ -192,11 +198,28 @@ def check_size(size, objdir, objs, base_budget, plugin_budget, total_budget, goa
     if goal:
         have = [p for p in goal_plugins if "plugin " + p in groups]
         missing = [p for p in goal_plugins if "plugin " + p not in groups]
-        n = groups["core"][0] + groups.get("integrators", [0])[0] + \
+        n = groups.get("core", [0])[0] + groups.get("integrators", [0])[0] + \
             sum(groups["plugin " + p][0] for p in have)
-        print("mcu: goal: .text of core + integrators + %s = %d bytes, goal %d: %s%s"
-              % (" + ".join(have) or "no plugin", n, goal, "met" if n <= goal else "NOT MET",
-                 " (not built yet: %s)" % ", ".join(missing) if missing else ""))
+        what = "core + integrators + %s" % (" + ".join(have) or "no plugin")
+        if goal_check:
+            print("mcu: goal configuration (switches: %s): .text of %s = %d bytes, goal %d "
+                  "(MCU_TEXT_GOAL): %s"
+                  % (" ".join(switches) or "none", what, n, goal,
+                     "met, %d bytes to spare" % (goal - n) if n <= goal else "NOT MET"))
+            if missing:
+                failures.append("goal configuration: plugins %s are not in the build"
+                                % ", ".join(missing))
+            if n > goal:
+                why = ("goal configuration: .text of %s is %d bytes, %d over the goal of %d "
+                       "(MCU_TEXT_GOAL)" % (what, n, n - goal, goal))
+                if goal_warn:
+                    print("mcu: WARNING: %s; not an error while MCU_GOAL_ENFORCE=0" % why)
+                else:
+                    failures.append(why)
+        else:
+            print("mcu: .text of %s = %d bytes in this build%s (the goal, %d, is checked on the "
+                  "goal configuration: make mcu-goal)"
+                  % (what, n, " (not in it: %s)" % ", ".join(missing) if missing else "", goal))
     return failures
 
 
@@ -246,6 +269,11 @@ def main():
     ap.add_argument("--budget-total", type=int, help=".text of everything")
     ap.add_argument("--goal", type=int, help="goal .text of core + integrators + goal plugins")
     ap.add_argument("--goal-plugins", default="", help="space-separated plugin names")
+    ap.add_argument("--goal-check", action="store_true",
+                    help="this is the goal configuration: fail if over --goal")
+    ap.add_argument("--goal-warn", action="store_true",
+                    help="with --goal-check: a goal not met is a warning, not a failure")
+    ap.add_argument("--switches", default="", help="its build switches (for the message)")
     ap.add_argument("--map", help="print what a program linked with this map kept of --lib")
     ap.add_argument("--nm", default="arm-none-eabi-nm")
     ap.add_argument("--size", default="arm-none-eabi-size")
@@ -260,8 +288,11 @@ def main():
     if a.objdir:
         if a.budget_base is None or a.budget_plugin is None:
             ap.error("--objdir needs --budget-base and --budget-plugin")
+        if a.goal_check and not a.goal:
+            ap.error("--goal-check needs --goal")
         failures += check_size(a.size, a.objdir, a.objs, a.budget_base, a.budget_plugin,
-                               a.budget_total, a.goal, a.goal_plugins.split())
+                               a.budget_total, a.goal, a.goal_plugins.split(), a.goal_check,
+                               a.switches.split(), a.goal_warn)
     for f in failures:
         print("mcu: CHECK FAILED: " + f)
     if failures:

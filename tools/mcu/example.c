@@ -44,6 +44,7 @@ int main(void) {
     def.capacity = COUNT;
     def.integrator = "rk4";
     def.max_systems = 4; /* firmware-sized: the system table is reserved in the arena */
+    def.local_only = 1;  /* gravity and drag only: no force column, no whole-state scratch */
     size_t need = ps_world_bytes(&def);
     ps_world *w = NULL;
     ps_status st = ps_world_init(arena, sizeof arena, &def, &w);

@@ -74,6 +74,15 @@ if ls "$objdir"/systems/*.o >/dev/null 2>&1; then
     --lib "$lib" --objdir "$objdir" --budget-base "$base" --budget-plugin 100 "${objs[@]}"
 fi
 
+# the goal check (make mcu-goal): over the goal fails, naming it; --goal-warn only warns;
+# a goal that is met passes
+expect_check "a goal configuration over the goal is rejected" 1 "over the goal" \
+  --lib "$lib" "${sizes[@]}" --goal 1000 --goal-plugins "" --goal-check
+expect_check "with --goal-warn a goal not met is only a warning" 0 "" \
+  --lib "$lib" "${sizes[@]}" --goal 1000 --goal-plugins "" --goal-check --goal-warn
+expect_check "a goal configuration under the goal passes" 0 "" \
+  --lib "$lib" "${sizes[@]}" --goal 100000000 --goal-plugins "" --goal-check
+
 plant sqrt '#include <math.h>
 float ps_planted_root(float x) { return (float)sqrt(x); }' &&
   expect_check "a planted double sqrt (libm) is rejected" 1 "sqrt" --lib "$work/sqrt.a"

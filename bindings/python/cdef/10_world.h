@@ -1,7 +1,6 @@
 /* cdef copy of include/particle/world.h. */
 typedef struct ps_world ps_world;
 
-#define PS_FLAG_PINNED ...
 #define PS_GROUP_ALL ...
 
 typedef struct ps_world_def {
@@ -33,6 +32,7 @@ int ps_alive(const ps_world *w, ps_id id);
 ps_status ps_row(const ps_world *w, ps_id id, size_t *out_row);
 ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass);
 ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned);
+int ps_pinned(const ps_world *w, ps_id id);
 ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups);
 size_t ps_world_count(const ps_world *w);
 size_t ps_world_capacity(const ps_world *w);
@@ -42,7 +42,6 @@ ps_vec3 *ps_world_velocities(ps_world *w);
 ps_vec3 *ps_world_forces(ps_world *w);
 const ps_real *ps_world_masses(const ps_world *w);
 const ps_real *ps_world_inv_masses(const ps_world *w);
-const uint32_t *ps_world_flags(const ps_world *w);
 const uint32_t *ps_world_groups(const ps_world *w);
 const ps_id *ps_world_ids(const ps_world *w);
 

@@ -41,7 +41,7 @@ typedef struct ps_eval {
     const ps_vec3 *x, *v;
     ps_vec3 *f;
     const ps_real *mass, *inv_mass;
-    const uint32_t *flags, *groups;
+    const uint32_t *groups;
     ps_real weight;
     uint32_t group;
     int full;

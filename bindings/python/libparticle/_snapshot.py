@@ -86,19 +86,19 @@ class _Reader:
 
 def layout(data):
     """The tolerances and every system's entry (name, seq, weight, group, enabled,
-    params and hook bytes) of a snapshot the C library has accepted (format version 1,
+    params and hook bytes) of a snapshot the C library has accepted (format version 2,
     src/core/snapshot.c). It reads, it does not validate: call it only after a
     successful load."""
     r = _Reader(data)
     count = r.u64()
-    nslots, _free, ncols, nsys, _max, _seq = (r.u32() for _ in range(6))
+    nslots, nfree, ncols, nsys, _max, _seq = (r.u32() for _ in range(6))
     out = {"integrator": r.text(), "rtol": r.real(), "atol": r.real()}
     r.pos += 4 + 4 + r.rb + 8 + 32  # substeps, guard, time, steps, random stream
     for _ in range(ncols):
         r.text()
         esize = r.u32()  # (not `r.pos += count * r.u32()`: that would lose the advance)
         r.pos += count * esize
-    r.pos += 8 * nslots  # id map
+    r.pos += 4 * nslots + 8 * nfree  # id map: slot rows, free slots' next ids
     out["systems"] = [{"name": r.text(), "seq": r.u32(), "weight": r.real(), "group": r.u32(),
                        "enabled": r.u32(), "params": bytes(r.take(r.u32())),
                        "hook": bytes(r.take(r.u64()))} for _ in range(nsys)]

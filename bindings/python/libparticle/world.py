@@ -457,8 +457,8 @@ class World:
         """True for pinned rows, (n,) bool (a copy)."""
         with self._lock:
             n = lib.ps_world_count(self._w)
-            flags = self._view(lib.ps_world_flags(self._w), n, np.dtype(np.uint32), (n,), False)
-            return (flags & int(lib.PS_FLAG_PINNED)) != 0
+            # pinned is inverse mass 0, and only pinned particles have it (world.h)
+            return self._view(lib.ps_world_inv_masses(self._w), n, REAL, (n,), False) == 0
 
     @property
     def density(self):

@@ -9,7 +9,10 @@
  *
  * Per sub-step h, from the state s_n = (x_n, v_n) at its start:
  *
- * 1. Contact state (the begin hook, before the integrator). A particle touches a
+ * 1. Contact state (decided before the integrator advances the particle: in the step's
+ *    chunk pass when every force is local, else in the begin hook; a particle that the
+ *    previous step's end check found far from every surface is not decided again, so a
+ *    position written onto a surface between steps lands by step 3). A particle touches a
  *    surface when its signed distance is within PS_COLLIDE_TOL of it and its normal
  *    speed within PS_COLLIDE_TOL / h (it moves less than the tolerance in the sub-step);
  *    at most PS_COLLIDE_MAX_CONTACTS surfaces (a box corner: three faces). It is static
@@ -56,7 +59,11 @@
  * build, 45 in float); each collider has a small state and an optional impact log.
  * Arena worlds: reserve ps_collide_arena_bytes() in def.arena_extra.
  *
- * In the minimal (MCU) build unless -DPS_NO_COLLIDE. */
+ * In the minimal (MCU) build unless -DPS_NO_COLLIDE. -DPS_COLLIDE_PLANES_ONLY (firmware
+ * builds, docs/mcu.md): planes only; the sphere and box code is compiled out, and
+ * ps_add_sphere, ps_add_box (and ps_world_add_system with ps_sphere_class or ps_box_class)
+ * answer PS_ERR_UNSUPPORTED with a message saying so, adding nothing;
+ * ps_find_system_class("sphere") and ("box") answer NULL. */
 #ifndef PARTICLE_COLLIDE_H
 #define PARTICLE_COLLIDE_H
 

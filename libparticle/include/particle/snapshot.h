@@ -1,7 +1,15 @@
 /* libparticle — snapshots: the whole world as bytes (save games, replays, rollback).
  *
  * ps_writer / ps_reader are the little-endian streams that plugins use in their
- * save/load hooks. A writer with buf == NULL only counts (ps_writer.len is the size). */
+ * save/load hooks. A writer with buf == NULL only counts (ps_writer.len is the size).
+ *
+ * Build switch -DPS_NO_SNAPSHOT (firmware; docs/mcu.md): snapshots are compiled out:
+ * src/core/snapshot.c, src/core/stream.c and every built-in plugin's save/load hooks.
+ * Every function of this header then does not exist (and is not declared: using one is
+ * a compile error, not a surprise at run time); the two stream types stay, for the
+ * save/load members of ps_system_class, which a class then leaves NULL. A plugin's own
+ * hooks go under #ifndef PS_NO_SNAPSHOT, as the built-in plugins' do. The library and
+ * everything built on it must agree on the switch. */
 #ifndef PARTICLE_SNAPSHOT_H
 #define PARTICLE_SNAPSHOT_H
 
@@ -25,6 +33,7 @@ typedef struct ps_reader {
     int error;          /* set when a read ran past len or a value was bad */
 } ps_reader;
 
+#ifndef PS_NO_SNAPSHOT
 void ps_write_bytes(ps_writer *w, const void *p, size_t n);
 void ps_write_u32(ps_writer *w, uint32_t v);
 void ps_write_u64(ps_writer *w, uint64_t v);
@@ -74,6 +83,7 @@ ps_status ps_world_load(ps_world *w, const void *buf, size_t len);
  * restores user plugins into a world that does not hold them yet. */
 ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
                                 const struct ps_system_class *const *classes, size_t nclasses);
+#endif /* PS_NO_SNAPSHOT */
 
 #ifdef __cplusplus
 }

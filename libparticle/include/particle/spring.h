@@ -27,7 +27,10 @@
  * system is added (reserve ps_springs_arena_bytes(max_springs) in def.arena_extra) and
  * answer PS_ERR_CAPACITY when it is full.
  *
- * In the minimal (MCU) build unless -DPS_NO_SPRING (which also removes the builders). */
+ * In the minimal (MCU) build unless -DPS_NO_SPRING (which also removes the builders).
+ * -DPS_NO_SPRING_BUILDERS (firmware builds, docs/mcu.md) keeps the spring force and
+ * compiles out the builders below (src/systems/spring_builders.c): ps_chain, ps_cloth
+ * and the rest of the builders section do not exist then (not declared). */
 #ifndef PARTICLE_SPRING_H
 #define PARTICLE_SPRING_H
 
@@ -98,7 +101,8 @@ ps_status ps_springs_length(ps_system *s, size_t index, ps_real *out);
  * indices change. */
 ps_status ps_springs_sort(ps_system *s);
 
-/* ---- builders ---------------------------------------------------------------------- */
+/* ---- builders (not with -DPS_NO_SPRING_BUILDERS) --------------------------------- */
+#ifndef PS_NO_SPRING_BUILDERS
 
 /* A chain: n >= 2 particles of mass `mass` evenly spaced from start to end (both ends
  * included; start != end), consecutive ones joined by n - 1 springs (ks, kd, rest = the
@@ -151,6 +155,7 @@ size_t ps_cloth_spring_count(const ps_cloth_def *def);
  * *out_first_spring and *out_nsprings may be NULL. All or nothing, like ps_chain. */
 ps_status ps_cloth(ps_world *w, ps_system *springs, const ps_cloth_def *def, ps_id *out_ids,
                    size_t *out_first_spring, size_t *out_nsprings);
+#endif /* PS_NO_SPRING_BUILDERS */
 
 #ifdef __cplusplus
 }

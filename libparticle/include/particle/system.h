@@ -56,8 +56,8 @@ typedef struct ps_eval {
     size_t row0, n;
     const ps_vec3 *x, *v;
     ps_vec3 *f;
-    const ps_real *mass, *inv_mass;
-    const uint32_t *flags, *groups;
+    const ps_real *mass, *inv_mass; /* inverse mass 0: pinned */
+    const uint32_t *groups;
     ps_real weight;  /* of the system being applied */
     uint32_t group;  /* of the system being applied */
     int full;        /* 1 if the block is all rows (non-local systems only ever see that) */

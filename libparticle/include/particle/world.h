@@ -13,9 +13,6 @@ extern "C" {
 
 typedef struct ps_world ps_world;
 
-/* Particle flags (ps_world_flags column). */
-#define PS_FLAG_PINNED 1u /* inverse mass 0: forces do not move it */
-
 /* Every system acts where (particle groups & system group) != 0. */
 #define PS_GROUP_ALL 0xFFFFFFFFu
 
@@ -29,7 +26,18 @@ typedef struct ps_world_def {
     ps_allocator allocator; /* all zero (default) = the C library's malloc/free (not in no-heap builds) */
     size_t max_systems;     /* systems the world can hold; default 32 (arena builds reserve them) */
     size_t arena_extra;     /* arena builds: bytes reserved for plugin tables (springs...); default 0 */
+    int local_only;         /* 1: only local forces (below); default 0 */
 } ps_world_def;
+
+/* def.local_only = 1 promises that every force on a particle depends on that particle
+ * alone (gravity, drag, wind, colliders' contact and friction): no springs, flocking,
+ * fluid, mouse or other whole-state force, no whole-state (GSL) integrator. The world
+ * then keeps no whole-state arrays: no force column (ps_world_forces is NULL and
+ * ps_world_compute_forces answers PS_ERR_UNSUPPORTED) and no whole-state integrator
+ * scratch, which saves 3 + 3 * (integrator arrays) reals per particle (an arena world
+ * of floats with Verlet, guard off: 48 bytes per particle instead of 72; docs/mcu.md).
+ * Adding a force system that is not local, or choosing a GSL integrator, then answers
+ * PS_ERR_UNSUPPORTED and changes nothing. */
 
 ps_world_def ps_world_def_default(void);
 
@@ -76,7 +84,10 @@ int ps_alive(const ps_world *w, ps_id id);
 ps_status ps_row(const ps_world *w, ps_id id, size_t *out_row);
 
 ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass);     /* finite, > 0 */
+/* A pinned particle has inverse mass 0 (and only pinned ones: a mass whose inverse is
+ * 0 is refused), so that is the pinned flag: ps_world_inv_masses()[row] == 0. */
 ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned);     /* pinning zeroes the velocity */
+int ps_pinned(const ps_world *w, ps_id id);                     /* 1 if live and pinned */
 ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups);
 
 size_t ps_world_count(const ps_world *w);
@@ -87,10 +98,9 @@ size_t ps_world_capacity(const ps_world *w);
  * through ps_set_mass (the inverse mass is kept with it). */
 ps_vec3 *ps_world_positions(ps_world *w);
 ps_vec3 *ps_world_velocities(ps_world *w);
-ps_vec3 *ps_world_forces(ps_world *w);      /* see ps_world_compute_forces */
+ps_vec3 *ps_world_forces(ps_world *w);      /* see ps_world_compute_forces; NULL if def.local_only */
 const ps_real *ps_world_masses(const ps_world *w);
-const ps_real *ps_world_inv_masses(const ps_world *w); /* 0 for pinned particles */
-const uint32_t *ps_world_flags(const ps_world *w);
+const ps_real *ps_world_inv_masses(const ps_world *w); /* 0 exactly for pinned particles */
 const uint32_t *ps_world_groups(const ps_world *w);
 const ps_id *ps_world_ids(const ps_world *w);
 

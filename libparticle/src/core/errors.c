@@ -40,8 +40,8 @@ static void put_u64(sink *s, unsigned long long v) {
     while (n) put(s, buf[--n]);
 }
 
-/* %g-like: up to 6 significant digits, exponent form outside [1e-4, 1e6). Works in
- * ps_real so that the float build does no double arithmetic. */
+/* %g-like: up to 6 significant digits, exponent form outside [1e-4, 1e6) ("1.5e+7",
+ * "2e-5"). Works in ps_real so that the float build does no double arithmetic. */
 static void put_real(sink *s, ps_real v) {
     if (v != v) { put_str(s, "nan"); return; }
     if (v < 0) { put(s, '-'); v = -v; }
@@ -51,27 +51,23 @@ static void put_real(sink *s, ps_real v) {
     ps_real m = v;
     while (m >= 10) { m /= 10; e++; }
     while (m < 1) { m *= 10; e--; }
-    unsigned long long digits = (unsigned long long)(m * 100000 + PS_R(0.5)); /* 6 digits */
-    if (digits >= 1000000ull) { digits /= 10u; e++; }
+    uint32_t digits = (uint32_t)(m * 100000 + PS_R(0.5)); /* 6 digits, d[0] . d[1..5] */
+    if (digits >= 1000000u) { digits /= 10u; e++; }
     char d[6];
     for (int i = 5; i >= 0; i--) { d[i] = (char)('0' + (int)(digits % 10u)); digits /= 10u; }
     int last = 5;
     while (last > 0 && d[last] == '0') last--;
-    if (e >= -4 && e < 6) {
-        if (e < 0) {
-            put_str(s, "0.");
-            for (int i = -1; i > e; i--) put(s, '0');
-            for (int i = 0; i <= last; i++) put(s, d[i]);
-        } else {
-            for (int i = 0; i <= e; i++) put(s, i <= 5 ? d[i] : '0');
-            if (last > e) { put(s, '.'); for (int i = e + 1; i <= last; i++) put(s, d[i]); }
-        }
-    } else {
-        put(s, d[0]);
-        if (last > 0) { put(s, '.'); for (int i = 1; i <= last; i++) put(s, d[i]); }
+    /* digit i stands at decimal position E - i: E = e in fixed form, 0 before an exponent;
+     * print the positions from max(E, 0) down to min(E - last, 0), '.' before -1 */
+    const int fixed = e >= -4 && e < 6, E = fixed ? e : 0;
+    for (int p = E > 0 ? E : 0; p >= (E - last < 0 ? E - last : 0); p--) {
+        if (p == -1) put(s, '.');
+        put(s, E - p >= 0 ? d[E - p] : '0');
+    }
+    if (!fixed) {
         put(s, 'e');
-        if (e < 0) { put(s, '-'); e = -e; } else put(s, '+');
-        put_u64(s, (unsigned long long)e);
+        put(s, e < 0 ? '-' : '+');
+        put_u64(s, (unsigned long long)(e < 0 ? -e : e));
     }
 }
 

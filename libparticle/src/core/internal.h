@@ -21,7 +21,17 @@
 
 #define PS_ISFINITE(x) ((x) - (x) == (x) - (x)) /* false for NaN and +-Inf, no libm */
 
-#define PS_CHUNK 256          /* rows per chunk when every force is local */
+/* Rows per chunk when every force is local: the chunk's state and every integrator stage
+ * stay in cache. The chunk scratch is (1 + PS_MAX_SCRATCH) * PS_CHUNK vec3 of every world,
+ * so the no-heap (microcontroller) build, which has no cache to fill and little RAM,
+ * uses 64 rows: 4.5 KiB of floats instead of 18 KiB. -DPS_CHUNK=n overrides. */
+#ifndef PS_CHUNK
+#ifdef PS_NO_HEAP
+#define PS_CHUNK 64
+#else
+#define PS_CHUNK 256
+#endif
+#endif
 #define PS_MAX_SCRATCH 5      /* vec3 scratch arrays an integrator may ask for */
 #define PS_MAX_COLUMNS 24     /* built-in + plugin columns */
 #define PS_COLUMN_NAME 24
@@ -32,14 +42,17 @@
 #define PS_MAX_SYSTEMS 64      /* upper bound of def.max_systems */
 
 enum {
-    PS_COL_X = 0, PS_COL_V, PS_COL_F, PS_COL_M, PS_COL_IM, PS_COL_FLAGS, PS_COL_GROUPS,
-    PS_COL_ID, PS_COL_BUILTIN
+    PS_COL_X = 0, PS_COL_V, PS_COL_F, PS_COL_M, PS_COL_IM, PS_COL_GROUPS, PS_COL_ID,
+    PS_COL_BUILTIN
 };
+/* slot_row[] of a free slot: PS_SLOT_FREE | p, where the ID column's row p (count <= p <
+ * count + nfree) holds the id the slot hands out next. Retired slots: PS_ROW_NONE. */
+#define PS_SLOT_FREE 0x80000000u
 
 typedef struct ps_column {
     char name[PS_COLUMN_NAME];
     size_t esize;
-    void *data;
+    void *data;  /* NULL only for the force column of a def.local_only world */
 } ps_column;
 
 /* Arrays of `cap` vec3 that are never moved with rows: integrator scratch, backup. */
@@ -101,6 +114,17 @@ typedef struct ps_plan {
     size_t nbegin;
     ps_linear lin;          /* folded linear forces, weights applied */
     int local;              /* every force in `force` is local: chunk the rows */
+    /* Work a plugin (the colliders) fuses into integrate()'s chunk loop when the plan is
+     * local, set by its begin hook (plan() clears it every step). For each chunk of rows
+     * [row0, row0 + n): chunk_pre before the integrator advances it, with sx, sv the
+     * chunk's s_n if the step already keeps it (the guard's backup of this sub-step),
+     * else NULL; it sets *lin_only = 1 if no force system of the plan adds anything to
+     * these rows (the chunk then takes the integrator's folded-only path: the same
+     * arithmetic). chunk_post after the integrator (the chunk scratch is free again). */
+    ps_status (*chunk_pre)(void *ctx, size_t row0, size_t n, const ps_vec3 *sx,
+                           const ps_vec3 *sv, int *lin_only);
+    ps_status (*chunk_post)(void *ctx, size_t row0, size_t n);
+    void *chunk_ctx;
 } ps_plan;
 
 struct ps_world {
@@ -113,10 +137,14 @@ struct ps_world {
     ps_column cols[PS_MAX_COLUMNS];
     int ncols;
 
-    uint32_t *slot_gen;      /* generation of each slot (current, or next if free) */
-    uint32_t *slot_row;      /* row of a live slot; next free slot of a free one */
+    /* Ids: the row of each slot (ps_id = generation << 32 | slot). The free slots' next
+     * ids wait in the ID column's rows [count, count + nfree): a spawn takes row count's,
+     * a despawn leaves the freed slot's next id in the row it vacates. No generation
+     * array: a live slot's generation is in its row's id. */
+    uint32_t *slot_row;      /* row of a live slot; PS_SLOT_FREE | p; PS_ROW_NONE: retired */
     uint32_t nslots;         /* slots ever used */
-    uint32_t free_head;      /* PS_ROW_NONE if empty */
+    uint32_t nfree;          /* free (reusable) slots */
+    int local_only;          /* def.local_only: no force column, no whole-state scratch */
 
     ps_system *systems;      /* max_systems entries */
     ps_system **order;       /* live systems in run order */
@@ -148,7 +176,6 @@ struct ps_world {
 #define W_F(w) ((ps_vec3 *)(w)->cols[PS_COL_F].data)
 #define W_M(w) ((ps_real *)(w)->cols[PS_COL_M].data)
 #define W_IM(w) ((ps_real *)(w)->cols[PS_COL_IM].data)
-#define W_FLAGS(w) ((uint32_t *)(w)->cols[PS_COL_FLAGS].data)
 #define W_GROUPS(w) ((uint32_t *)(w)->cols[PS_COL_GROUPS].data)
 #define W_ID(w) ((ps_id *)(w)->cols[PS_COL_ID].data)
 
@@ -182,13 +209,25 @@ ps_status ps__block_accel(const ps_block *b, ps_real t, const ps_vec3 *x, const 
 /* step.c: advances rows row0 .. row0 + n - 1 (n <= PS_CHUNK) from the state (x[i], v[i])
  * -- not the world's columns -- by h from time t with the world's integrator, the same
  * update the step applies to them. For colliders re-running a particle's path inside a
- * step (after the integrator, during PS_PHASE_COLLIDE: it uses the chunk scratch). Only
- * when the step's plan is local (every force local, integrator not whole-state): else
- * PS_ERR_UNSUPPORTED. */
+ * step (after the integrator, during PS_PHASE_COLLIDE or the plan's chunk_post: it uses
+ * the chunk scratch). lin_only: the caller knows that no force system adds anything to
+ * these rows, so the integrator may take its folded-only path (the same arithmetic).
+ * Only when the step's plan is local (every force local, integrator not whole-state):
+ * else PS_ERR_UNSUPPORTED. */
 ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_vec3 *v,
-                             ps_real t, ps_real h);
+                             ps_real t, ps_real h, int lin_only);
 
-/* The acceleration of one row from the folded linear forces alone (the step's plan has
+/* Internal class flag (not in system.h): a collide-phase class whose apply() adds the
+ * folded linear forces (ps_plan.lin) itself where it needs a row's total force (the
+ * colliders' contact force), so plan() keeps folding them with it present. A late force
+ * without it reads the accumulated force: then nothing is folded. */
+#define PS__SYSTEM_SEES_FOLDED 0x100u
+
+/* PS_NO_FAST_PATHS (a code-size switch for firmware, docs/mcu.md): the integrators
+ * leave out their one-pass loops for a plan of folded linear forces only (below) and
+ * take their general path, which computes bit-for-bit the same state in two passes.
+ *
+ * The acceleration of one row from the folded linear forces alone (the step's plan has
  * plan.nforce == 0): a = g [unpinned] + k (F - c v), k = inverse mass. ps__block_accel
  * computes exactly this; integrators inline it into their own pass in that case (one
  * pass over the rows instead of two), with bit-for-bit the same result. */

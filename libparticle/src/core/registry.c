@@ -46,8 +46,10 @@ static const ps_system_class *const classes[] = {
 #endif
 #ifndef PS_NO_COLLIDE
     &ps_plane_class,
+#ifndef PS_COLLIDE_PLANES_ONLY
     &ps_sphere_class,
     &ps_box_class,
+#endif
 #endif
 #ifndef PS_NO_FLOCK
     &ps_flock_class,

@@ -1,25 +1,28 @@
 /* Whole-world snapshots: save games, replays, rollback.
  *
- * Format, version 1 (every integer little-endian; reals as their IEEE bits, 4 or 8
+ * Format, version 2 (every integer little-endian; reals as their IEEE bits, 4 or 8
  * bytes, little-endian):
  *
  *   header (32 bytes)
  *     0  "LPSN"
- *     4  u32 version (1)
+ *     4  u32 version (2)
  *     8  u32 bytes per real (8: double build, 4: float build)
  *    12  u32 flags: bit 0 = written on a big-endian host (plugin columns and params
  *        are raw host bytes); other bits 0
  *    16  u64 payload length (the snapshot is exactly 32 + this many bytes)
  *    24  u64 FNV-1a 64 of bytes [0, 24) followed by the payload
  *   payload
- *     sizes:   u64 count, u32 nslots, u32 free_head, u32 ncols, u32 nsystems,
+ *     sizes:   u64 count, u32 nslots, u32 nfree, u32 ncols, u32 nsystems,
  *              u32 max_systems, u32 next_seq
  *     world:   str integrator, real rtol, real atol, u32 substeps, u32 guard,
  *              real time, u64 steps, u64 rng[4]
  *     columns: ncols times { str name, u32 elem_size, count rows of data } -- the
  *              built-in ones first, element by element in little-endian; plugin
- *              columns as raw bytes
- *     id map:  u32 slot_gen[nslots], u32 slot_row[nslots]
+ *              columns as raw bytes. The force column is scratch (see
+ *              ps_world_compute_forces): zeros if the world keeps none (def.local_only)
+ *     id map:  u32 slot_row[nslots] (a live slot's row; 0x80000000 | (count + k) for
+ *              the k-th free slot; 0xFFFFFFFF for a retired one), u64 next_id[nfree]
+ *              (the id the k-th free slot hands out next, k = 0 first)
  *     systems: nsystems times, in run order { str class name, u32 seq, real weight,
  *              u32 group, u32 enabled, u32 params_size, params bytes (raw),
  *              u64 hook_len, hook_len bytes written by the class's save hook }
@@ -27,19 +30,23 @@
  *
  * Loading parses and checks all of it before anything changes (the structure, every
  * value the core relies on: masses, the id map and free list, params through the
- * class's validate), then builds the new state in fresh memory and swaps it in. */
+ * class's validate), then builds the new state in fresh memory and swaps it in.
+ *
+ * -DPS_NO_SNAPSHOT (firmware builds, snapshot.h): none of this is compiled, and the
+ * functions of snapshot.h do not exist. */
 #include "internal.h"
 
-#define SNAP_VERSION 1u
+#ifndef PS_NO_SNAPSHOT
+
+#define SNAP_VERSION 2u
 #define SNAP_HEADER 32u
 #define SNAP_FLAG_BIG_ENDIAN 1u
 #define SNAP_NAME_MAX 127u       /* longest system class name a snapshot holds */
-#define SNAP_MARK_FLAG 0x80000000u /* world.c's transient despawn mark: never saved set */
 
 /* The built-in columns and how their elements are written. Update with world.c. */
-typedef char snap_builtin_columns_check[(PS_COL_BUILTIN == 8) ? 1 : -1];
+typedef char snap_builtin_columns_check[(PS_COL_BUILTIN == 7) ? 1 : -1];
 enum { K_VEC3, K_REAL, K_U32, K_U64 };
-static const int builtin_kind[8] = {K_VEC3, K_VEC3, K_VEC3, K_REAL, K_REAL, K_U32, K_U32, K_U64};
+static const int builtin_kind[7] = {K_VEC3, K_VEC3, K_VEC3, K_REAL, K_REAL, K_U32, K_U64};
 
 static uint64_t fnv1a(uint64_t h, const unsigned char *p, size_t n) {
     for (size_t i = 0; i < n; i++) {
@@ -93,6 +100,10 @@ static void write_column(ps_writer *o, const ps_world *w, int c) {
         ps_write_bytes(o, col->data, w->count * col->esize);
         return;
     }
+    if (!col->data) { /* the force column of a def.local_only world */
+        for (size_t i = 0; i < 3 * w->count; i++) ps_write_real(o, 0);
+        return;
+    }
     switch (builtin_kind[c]) {
     case K_VEC3: {
         const ps_vec3 *v = (const ps_vec3 *)col->data;
@@ -140,7 +151,7 @@ static ps_status check_saveable(ps_world *w) {
 static ps_status write_payload(ps_world *w, ps_writer *o) {
     ps_write_u64(o, (uint64_t)w->count);
     ps_write_u32(o, w->nslots);
-    ps_write_u32(o, w->free_head);
+    ps_write_u32(o, w->nfree);
     ps_write_u32(o, (uint32_t)w->ncols);
     ps_write_u32(o, (uint32_t)w->nsystems);
     ps_write_u32(o, (uint32_t)w->max_systems);
@@ -157,8 +168,8 @@ static ps_status write_payload(ps_world *w, ps_writer *o) {
 
     for (int c = 0; c < w->ncols; c++) write_column(o, w, c);
 
-    for (uint32_t s = 0; s < w->nslots; s++) ps_write_u32(o, w->slot_gen[s]);
     for (uint32_t s = 0; s < w->nslots; s++) ps_write_u32(o, w->slot_row[s]);
+    for (uint32_t k = 0; k < w->nfree; k++) ps_write_u64(o, W_ID(w)[w->count + k]);
 
     for (size_t i = 0; i < w->nsystems; i++) {
         const ps_system *s = w->order[i];
@@ -243,13 +254,13 @@ typedef struct snap {
     const unsigned char *p; /* payload */
     size_t len;
     size_t count;
-    uint32_t nslots, free_head, ncols, nsystems, max_systems, next_seq;
+    uint32_t nslots, nfree, ncols, nsystems, max_systems, next_seq;
     const ps_integrator_class *integ;
     ps_real rtol, atol, time;
     int substeps, guard;
     uint64_t steps, rng[4];
     snap_col col[PS_MAX_COLUMNS];
-    size_t gen_off, row_off;
+    size_t row_off, next_off;
     snap_sys sys[PS_MAX_SYSTEMS];
 } snap;
 
@@ -316,11 +327,11 @@ static const ps_system_class *find_class(const ps_world *w, const char *name,
     return ps_find_system_class(name);
 }
 
-static const char *const builtin_names[8] = {"position", "velocity", "force", "mass",
-                                              "inv_mass", "flags", "groups", "id"};
-static const size_t builtin_sizes[8] = {sizeof(ps_vec3), sizeof(ps_vec3), sizeof(ps_vec3),
+static const char *const builtin_names[7] = {"position", "velocity", "force", "mass",
+                                              "inv_mass", "groups", "id"};
+static const size_t builtin_sizes[7] = {sizeof(ps_vec3), sizeof(ps_vec3), sizeof(ps_vec3),
                                         sizeof(ps_real), sizeof(ps_real), sizeof(uint32_t),
-                                        sizeof(uint32_t), sizeof(ps_id)};
+                                        sizeof(ps_id)};
 
 static void parse_columns(parser *q, snap *sn) {
     char name[PS_COLUMN_NAME];
@@ -353,61 +364,52 @@ static void parse_columns(parser *q, snap *sn) {
         q->pos += sn->count * col->esize;
     }
     if (q->st != PS_OK) return;
-    /* masses, inverse masses, flags: what the step relies on */
+    /* masses and inverse masses (0: pinned): what the step relies on */
     const unsigned char *m = q->p + sn->col[PS_COL_M].off, *im = q->p + sn->col[PS_COL_IM].off;
-    const unsigned char *fl = q->p + sn->col[PS_COL_FLAGS].off;
     for (size_t r = 0; r < sn->count; r++) {
         ps_real mr = getreal(m + r * sizeof(ps_real)), ir = getreal(im + r * sizeof(ps_real));
-        uint32_t f = get32(fl + 4 * r);
-        if (!PS_ISFINITE(mr) || !(mr > 0) || !PS_ISFINITE(1 / mr)) {
+        if (!PS_ISFINITE(mr) || !(mr > 0) || !PS_ISFINITE(1 / mr) || !(1 / mr > 0)) {
             bad(q, PS_ERR_CORRUPT, "a mass is not finite and > 0");
             return;
         }
-        if (!(ir == 0 || ir == 1 / mr) || ((f & PS_FLAG_PINNED) && ir != 0)) {
+        if (!(ir == 0 || ir == 1 / mr)) {
             bad(q, PS_ERR_CORRUPT, "an inverse mass does not match its mass");
             return;
         }
-        if (f & SNAP_MARK_FLAG) { bad(q, PS_ERR_CORRUPT, "a flag word has the reserved bit"); return; }
     }
 }
 
-/* Every live row maps to its slot and back; free list, live and retired slots are a
- * partition of the slots, and the free list has no cycle. */
+/* Every slot is exactly one of: live (its row's id names it), free (its next id waits
+ * at position count + k, k < nfree, and names it) or retired; every live row's and every
+ * free position's id maps back. Ids have a non-zero generation. */
 static void check_id_map(parser *q, const snap *sn) {
-    const unsigned char *gen = q->p + sn->gen_off, *row = q->p + sn->row_off;
+    const unsigned char *row = q->p + sn->row_off, *next = q->p + sn->next_off;
     const unsigned char *ids = q->p + sn->col[PS_COL_ID].off;
-    for (size_t r = 0; r < sn->count; r++) {
-        uint64_t id = get64(ids + 8 * r);
-        uint32_t slot = (uint32_t)(id & 0xFFFFFFFFu), g = (uint32_t)(id >> 32);
-        if (g == 0 || slot >= sn->nslots || get32(gen + 4 * (size_t)slot) != g ||
-            get32(row + 4 * (size_t)slot) != r) {
+    for (size_t r = 0; r < sn->count + sn->nfree; r++) {
+        uint64_t id = r < sn->count ? get64(ids + 8 * r) : get64(next + 8 * (r - sn->count));
+        uint32_t slot = (uint32_t)(id & 0xFFFFFFFFu);
+        uint32_t want = r < sn->count ? (uint32_t)r : PS_SLOT_FREE | (uint32_t)r;
+        if ((id >> 32) == 0 || slot >= sn->nslots || get32(row + 4 * (size_t)slot) != want) {
             bad(q, PS_ERR_CORRUPT, "id map: a row's id does not map back to it");
             return;
         }
     }
-    size_t nfree = 0, nretired = 0, room = sn->nslots - sn->count;
-    for (uint32_t s = sn->free_head; s != PS_ROW_NONE; s = get32(row + 4 * (size_t)s)) {
-        if (s >= sn->nslots || ++nfree > room) {
-            bad(q, PS_ERR_CORRUPT, "id map: free list leaves the slots or loops");
-            return;
+    /* the other direction: then live and free slots and their rows are in one-to-one
+     * correspondence, and whatever is left must say retired */
+    for (uint32_t s = 0; s < sn->nslots; s++) {
+        uint32_t v = get32(row + 4 * (size_t)s);
+        if (v == PS_ROW_NONE) continue;
+        size_t r = v & ~PS_SLOT_FREE;
+        int ok = (v & PS_SLOT_FREE) ? r >= sn->count && r < sn->count + sn->nfree : r < sn->count;
+        if (ok) {
+            uint64_t id = r < sn->count ? get64(ids + 8 * r) : get64(next + 8 * (r - sn->count));
+            ok = (uint32_t)(id & 0xFFFFFFFFu) == s;
         }
-        uint32_t rr = get32(row + 4 * (size_t)s);
-        int live = rr < sn->count && (uint32_t)(get64(ids + 8 * (size_t)rr) & 0xFFFFFFFFu) == s;
-        if (get32(gen + 4 * (size_t)s) == 0 || live) {
-            bad(q, PS_ERR_CORRUPT, "id map: a free slot is live or retired");
+        if (!ok) {
+            bad(q, PS_ERR_CORRUPT, "id map: a slot is neither live, free nor retired");
             return;
         }
     }
-    for (uint32_t s = 0; s < sn->nslots; s++)
-        if (get32(gen + 4 * (size_t)s) == 0) {
-            if (get32(row + 4 * (size_t)s) != PS_ROW_NONE) {
-                bad(q, PS_ERR_CORRUPT, "id map: a retired slot has a row");
-                return;
-            }
-            nretired++;
-        }
-    if (sn->count + nfree + nretired != sn->nslots)
-        bad(q, PS_ERR_CORRUPT, "id map: slots that are neither live, free nor retired");
 }
 
 static void parse_systems(parser *q, snap *sn, const ps_world *w,
@@ -510,21 +512,20 @@ static ps_status parse(ps_world *w, const unsigned char *b, size_t len, snap *sn
     sn->len = q.len;
     uint64_t count = take64(&q);
     sn->nslots = take32(&q);
-    sn->free_head = take32(&q);
+    sn->nfree = take32(&q);
     sn->ncols = take32(&q);
     sn->nsystems = take32(&q);
     sn->max_systems = take32(&q);
     sn->next_seq = take32(&q);
     if (q.st != PS_OK) return q.st;
-    if (count > 0x7FFFFFFFu || sn->nslots > 0x7FFFFFFFu || count > sn->nslots)
+    if (count > 0x7FFFFFFFu || sn->nslots > 0x7FFFFFFFu || count > sn->nslots ||
+        sn->nfree > sn->nslots - count)
         return bad(&q, PS_ERR_CORRUPT, "particle or slot count out of range"), q.st;
     sn->count = (size_t)count;
     if (sn->ncols < PS_COL_BUILTIN || sn->ncols > PS_MAX_COLUMNS)
         return bad(&q, PS_ERR_CORRUPT, "column count out of range"), q.st;
     if (sn->max_systems == 0 || sn->max_systems > PS_MAX_SYSTEMS || sn->nsystems > sn->max_systems)
         return bad(&q, PS_ERR_CORRUPT, "system count out of range"), q.st;
-    if (sn->free_head != PS_ROW_NONE && sn->free_head >= sn->nslots)
-        return bad(&q, PS_ERR_CORRUPT, "free list head out of range"), q.st;
 
     char iname[32];
     take_name(&q, iname, sizeof iname - 1, NULL);
@@ -551,11 +552,12 @@ static ps_status parse(ps_world *w, const unsigned char *b, size_t len, snap *sn
 
     parse_columns(&q, sn);
     if (q.st != PS_OK) return q.st;
-    if (sn->nslots > (q.len - q.pos) / 8)
+    if (sn->nslots > (q.len - q.pos) / 4 ||
+        sn->nfree > (q.len - q.pos - 4 * (size_t)sn->nslots) / 8)
         return bad(&q, PS_ERR_CORRUPT, "truncated id map"), q.st;
-    sn->gen_off = q.pos;
-    sn->row_off = q.pos + 4 * (size_t)sn->nslots;
-    q.pos += 8 * (size_t)sn->nslots;
+    sn->row_off = q.pos;
+    sn->next_off = q.pos + 4 * (size_t)sn->nslots;
+    q.pos += 4 * (size_t)sn->nslots + 8 * (size_t)sn->nfree;
     check_id_map(&q, sn);
     if (q.st != PS_OK) return q.st;
     parse_systems(&q, sn, w, classes, ncl);
@@ -572,6 +574,7 @@ static void fill_state(ps_world *nw, const snap *sn) {
         const unsigned char *src = sn->p + sn->col[c].off;
         void *dst = nw->cols[c].data;
         size_t n = sn->count;
+        if (!dst) continue; /* the force column of a def.local_only world */
         if (c >= PS_COL_BUILTIN) {
             memcpy(dst, src, n * sn->col[c].esize);
             continue;
@@ -599,13 +602,13 @@ static void fill_state(ps_world *nw, const snap *sn) {
     /* columns the snapshot does not have (arena worlds only): zero, as on spawn */
     for (int c = (int)sn->ncols; c < nw->ncols; c++)
         memset(nw->cols[c].data, 0, sn->count * nw->cols[c].esize);
-    for (uint32_t s = 0; s < sn->nslots; s++) {
-        nw->slot_gen[s] = get32(sn->p + sn->gen_off + 4 * (size_t)s);
+    for (uint32_t s = 0; s < sn->nslots; s++)
         nw->slot_row[s] = get32(sn->p + sn->row_off + 4 * (size_t)s);
-    }
+    for (uint32_t k = 0; k < sn->nfree; k++)
+        W_ID(nw)[sn->count + k] = get64(sn->p + sn->next_off + 8 * (size_t)k);
     nw->count = sn->count;
     nw->nslots = sn->nslots;
-    nw->free_head = sn->free_head;
+    nw->nfree = sn->nfree;
     nw->rtol = sn->rtol;
     nw->atol = sn->atol;
     nw->substeps = sn->substeps;
@@ -660,6 +663,7 @@ static ps_status load_heap(ps_world *w, const snap *sn) {
     def.atol = sn->atol;
     def.allocator = w->alloc;
     def.max_systems = sn->max_systems;
+    def.local_only = w->local_only;
     ps_world *nw = NULL;
     ps_status st = ps_world_create(&def, &nw);
     if (st != PS_OK)
@@ -754,7 +758,7 @@ static ps_status load_arena(ps_world *w, const snap *sn) {
         while (w->nsystems) ps_world_remove_system(w, w->order[w->nsystems - 1]);
         w->count = 0;
         w->nslots = 0;
-        w->free_head = PS_ROW_NONE;
+        w->nfree = 0;
         w->time = 0;
         w->steps = 0;
         return ps__fail(w, st, "snapshot: %s; the arena world was cleared", why);
@@ -777,3 +781,7 @@ ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
 ps_status ps_world_load(ps_world *w, const void *buf, size_t len) {
     return ps_world_load_classes(w, buf, len, NULL, 0);
 }
+
+#else
+typedef int ps__snapshot_off; /* ISO C: a translation unit is not empty */
+#endif /* PS_NO_SNAPSHOT */

@@ -20,7 +20,9 @@ static void plan(ps_world *w) {
     int late = 0;
     for (size_t i = 0; i < w->nsystems; i++) {
         ps_system *s = w->order[i];
-        if (s->enabled && force_slot(s->cls) == PS_PHASE_LATE_FORCE) late = 1;
+        if (s->enabled && force_slot(s->cls) == PS_PHASE_LATE_FORCE &&
+            !(s->cls->flags & PS__SYSTEM_SEES_FOLDED))
+            late = 1;
         if (s->enabled && s->cls->begin) p->begin[p->nbegin++] = s;
     }
     p->local = !w->integ->whole_state;
@@ -29,7 +31,8 @@ static void plan(ps_world *w) {
         for (size_t i = 0; i < w->nsystems; i++) {
             ps_system *s = w->order[i];
             if (!s->enabled || force_slot(s->cls) != ph) continue;
-            /* a late force reads the total: then nothing may hide in the coefficients */
+            /* a late force reads the total: then nothing may hide in the coefficients
+             * (unless it adds them itself: PS__SYSTEM_SEES_FOLDED, the colliders) */
             if ((s->cls->flags & PS_SYSTEM_LINEAR) && s->group == PS_GROUP_ALL && !late) {
                 ps_linear c;
                 s->cls->linear(s, &c);
@@ -71,7 +74,6 @@ static ps_status accumulate(const ps_block *b, ps_real t, const ps_vec3 *x, cons
     e.f = f;
     e.mass = W_M(w) + b->row0;
     e.inv_mass = W_IM(w) + b->row0;
-    e.flags = W_FLAGS(w) + b->row0;
     e.groups = W_GROUPS(w) + b->row0;
     e.full = b->full;
     for (size_t k = 0; k < p->nforce; k++) {
@@ -142,6 +144,18 @@ static size_t first_nonfinite_rows(const ps_vec3 *x, const ps_vec3 *v, size_t n)
     return (size_t)-1;
 }
 
+/* The integrator over one block. lin_only: no force system adds anything to these rows
+ * (the caller knows), so plan.nforce reads 0 meanwhile and the integrator takes its
+ * folded-only path, which is the same arithmetic as its general path with a zero force. */
+static ps_status step_block(ps_world *w, const ps_block *b, ps_real t, ps_real h, int lin_only) {
+    if (!lin_only || w->plan.nforce == 0) return w->integ->step(b, t, h);
+    const size_t nforce = w->plan.nforce;
+    w->plan.nforce = 0;
+    ps_status st = w->integ->step(b, t, h);
+    w->plan.nforce = nforce;
+    return st;
+}
+
 /* Integrate every row over one sub-step; back up each chunk first if asked (*backed: the
  * rows [0, *backed) that have a backup; the rows after it were not touched). With
  * `bad` (guard, last sub-step, nothing runs after the integrator), each chunk is checked
@@ -169,7 +183,15 @@ static ps_status integrate(ps_world *w, ps_real t, ps_real h, int backup, int su
                 memcpy(w->scr.bv + r0, b.v, n * sizeof(ps_vec3));
                 *backed = r0 + n;
             }
-            ps_status st = w->integ->step(&b, t, h);
+            /* a plugin's work on the chunk while it is in cache (the colliders) */
+            int lin_only = 0;
+            ps_status st = PS_OK;
+            if (w->plan.chunk_pre)
+                st = w->plan.chunk_pre(w->plan.chunk_ctx, r0, n, backup ? w->scr.bx + r0 : NULL,
+                                       backup ? w->scr.bv + r0 : NULL, &lin_only);
+            if (st == PS_OK) st = step_block(w, &b, t, h, lin_only);
+            if (st == PS_OK && w->plan.chunk_post)
+                st = w->plan.chunk_post(w->plan.chunk_ctx, r0, n);
             if (st != PS_OK) return st;
             if (bad) {
                 size_t i = first_nonfinite_rows(b.x, b.v, n);
@@ -197,7 +219,7 @@ static ps_status integrate(ps_world *w, ps_real t, ps_real h, int backup, int su
 }
 
 ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_vec3 *v,
-                             ps_real t, ps_real h) {
+                             ps_real t, ps_real h, int lin_only) {
     if (!w->plan.local || w->integ->whole_state)
         return ps__fail(w, PS_ERR_UNSUPPORTED, "rows cannot be integrated alone in this plan");
     if (n > PS_CHUNK || row0 > w->count || n > w->count - row0)
@@ -214,7 +236,7 @@ ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_
     for (int k = 0; k < PS_MAX_SCRATCH; k++) b.s[k] = cs + (size_t)(k + 1) * PS_CHUNK;
     b.sub = 0;
     b.nsub = 1;
-    return w->integ->step(&b, t, h);
+    return step_block(w, &b, t, h, lin_only);
 }
 
 
@@ -285,6 +307,8 @@ ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
 
 ps_status ps_world_compute_forces(ps_world *w) {
     if (!w) return PS_ERR_INVALID_ARG;
+    if (!W_F(w))
+        return ps__fail(w, PS_ERR_UNSUPPORTED, "a def.local_only world keeps no force column");
     plan(w);
     ps_block b;
     memset(&b, 0, sizeof b);

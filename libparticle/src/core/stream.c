@@ -1,6 +1,9 @@
-/* Little-endian byte streams for snapshots, independent of the host's byte order. */
+/* Little-endian byte streams for snapshots, independent of the host's byte order.
+ * Compiled out with the snapshots (-DPS_NO_SNAPSHOT, snapshot.h). */
 #include "internal.h"
 #include "particle/snapshot.h"
+
+#ifndef PS_NO_SNAPSHOT
 
 void ps_write_bytes(ps_writer *w, const void *p, size_t n) {
     if (w->buf) {
@@ -75,3 +78,7 @@ ps_real ps_read_real(ps_reader *r) {
 #endif
     return v;
 }
+
+#else
+typedef int ps__stream_off; /* ISO C: a translation unit is not empty */
+#endif /* PS_NO_SNAPSHOT */

@@ -17,6 +17,10 @@ ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const voi
     if ((cls->flags & PS_SYSTEM_LINEAR) && !cls->linear)
         return ps__fail(w, PS_ERR_INVALID_ARG, "%s: PS_SYSTEM_LINEAR needs linear()", cls->name);
     if (cls->params_size && !def) return ps__fail(w, PS_ERR_INVALID_ARG, "%s: def is NULL", cls->name);
+    if (w->local_only && (force || (cls->phase == PS_PHASE_COLLIDE && cls->apply)) &&
+        !(cls->flags & PS_SYSTEM_LOCAL))
+        return ps__fail(w, PS_ERR_UNSUPPORTED, "%s: a force between particles (not "
+                        "PS_SYSTEM_LOCAL) cannot join a def.local_only world", cls->name);
     char msg[PS_ERR_MAX - 32];
     msg[0] = '\0';
     ps_status st = cls->validate(def, msg, sizeof msg);

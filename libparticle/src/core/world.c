@@ -4,12 +4,11 @@
 
 static const size_t builtin_esize[PS_COL_BUILTIN] = {
     sizeof(ps_vec3), sizeof(ps_vec3), sizeof(ps_vec3), sizeof(ps_real),
-    sizeof(ps_real), sizeof(uint32_t), sizeof(uint32_t), sizeof(ps_id)};
+    sizeof(ps_real), sizeof(uint32_t), sizeof(ps_id)};
 static const char *const builtin_name[PS_COL_BUILTIN] = {
-    "position", "velocity", "force", "mass", "inv_mass", "flags", "groups", "id"};
+    "position", "velocity", "force", "mass", "inv_mass", "groups", "id"};
 
 #define CHUNK_SCRATCH_BYTES ((size_t)(1 + PS_MAX_SCRATCH) * PS_CHUNK * sizeof(ps_vec3))
-#define MARK_FLAG 0x80000000u /* transient, inside ps_despawn_batch only */
 
 ps_world_def ps_world_def_default(void) {
     ps_world_def d;
@@ -64,6 +63,11 @@ static ps_status check_def(const ps_world_def *def, char *msg, size_t n,
                    name);
         return PS_ERR_NOT_FOUND;
     }
+    if (def->local_only && (*ic)->whole_state) {
+        ps__format(msg, n, "integrator '%s' advances the whole state at once: not in a "
+                   "def.local_only world", name);
+        return PS_ERR_UNSUPPORTED;
+    }
     return PS_OK;
 }
 
@@ -72,8 +76,8 @@ static size_t layout(const ps_world_def *def, size_t *sizes) {
     size_t n = 0, cap = def->capacity;
     sizes[n++] = def->max_systems * sizeof(ps_system);
     sizes[n++] = def->max_systems * sizeof(ps_system *);
-    for (int c = 0; c < PS_COL_BUILTIN; c++) sizes[n++] = cap * builtin_esize[c];
-    sizes[n++] = cap * sizeof(uint32_t); /* slot_gen */
+    for (int c = 0; c < PS_COL_BUILTIN; c++)
+        if (c != PS_COL_F || !def->local_only) sizes[n++] = cap * builtin_esize[c];
     sizes[n++] = cap * sizeof(uint32_t); /* slot_row */
     sizes[n++] = CHUNK_SCRATCH_BYTES;
     return n;
@@ -81,7 +85,7 @@ static size_t layout(const ps_world_def *def, size_t *sizes) {
 
 static size_t arena_only_bytes(const ps_world_def *def, const ps_integrator_class *ic) {
     size_t cap = def->capacity, b = 0;
-    b += (size_t)ic->scratch * ps__align_up(cap * sizeof(ps_vec3), 64);
+    if (!def->local_only) b += (size_t)ic->scratch * ps__align_up(cap * sizeof(ps_vec3), 64);
     if (def->guard) b += 2 * ps__align_up(cap * sizeof(ps_vec3), 64);
     return b + ps__align_up(def->arena_extra, 64);
 }
@@ -118,17 +122,16 @@ static ps_status setup(ps_world *w, const ps_world_def *def) {
     for (int c = 0; c < PS_COL_BUILTIN; c++) {
         ps__format(w->cols[c].name, PS_COLUMN_NAME, "%s", builtin_name[c]);
         w->cols[c].esize = builtin_esize[c];
-        w->cols[c].data = blocks[k++];
+        w->cols[c].data = c == PS_COL_F && def->local_only ? NULL : blocks[k++];
     }
     w->ncols = PS_COL_BUILTIN;
-    w->slot_gen = (uint32_t *)blocks[k++];
     w->slot_row = (uint32_t *)blocks[k++];
     w->scr.chunk = (ps_vec3 *)blocks[k++];
     return PS_OK;
 }
 
 static void init_fields(ps_world *w, const ps_world_def *def, const ps_integrator_class *ic) {
-    w->free_head = PS_ROW_NONE;
+    w->local_only = def->local_only ? 1 : 0;
     w->integ = ic;
     ps__format(w->integ_name, sizeof w->integ_name, "%s", ic->name);
     w->rtol = def->rtol;
@@ -230,7 +233,6 @@ static void free_storage(ps_world *w) {
     ps__free(w, w->scr.bx, w->cap * sizeof(ps_vec3));
     ps__free(w, w->scr.bv, w->cap * sizeof(ps_vec3));
     ps__free(w, w->scr.chunk, CHUNK_SCRATCH_BYTES);
-    ps__free(w, w->slot_gen, w->cap * sizeof(uint32_t));
     ps__free(w, w->slot_row, w->cap * sizeof(uint32_t));
     ps__free(w, w->order, w->max_systems * sizeof(ps_system *));
     ps__free(w, w->systems, w->max_systems * sizeof(ps_system));
@@ -254,6 +256,13 @@ void ps_world_destroy(ps_world *w) {
  * each of capacity rows. Arrays are only ever added (an integrator needing fewer keeps
  * them); ps_world_reserve reallocates them with the columns. */
 ps_status ps__ensure_scratch(ps_world *w, const ps_integrator_class *ic) {
+    if (w->local_only) {
+        /* always chunked: the chunk scratch is all it needs */
+        if (ic->whole_state)
+            return ps__fail(w, PS_ERR_UNSUPPORTED, "integrator '%s' advances the whole state "
+                            "at once: not in a def.local_only world", ic->name);
+        return PS_OK;
+    }
     int have = w->scr.nfull;
     for (int i = have; i < ic->scratch; i++) {
         w->scr.full[i] = (ps_vec3 *)ps__alloc(w, w->cap * sizeof(ps_vec3));
@@ -301,8 +310,7 @@ ps_status ps_world_reserve(ps_world *w, size_t capacity) {
     void *nb[MAXB] = {0};
     size_t sz[MAXB];
     int n = 0;
-    for (int c = 0; c < w->ncols; c++) sz[n++] = capacity * w->cols[c].esize;
-    sz[n++] = capacity * sizeof(uint32_t);
+    for (int c = 0; c < w->ncols; c++) sz[n++] = w->cols[c].data ? capacity * w->cols[c].esize : 0;
     sz[n++] = capacity * sizeof(uint32_t);
     for (int i = 0; i < w->scr.nfull; i++) sz[n++] = capacity * sizeof(ps_vec3);
     if (w->scr.bx) { sz[n++] = capacity * sizeof(ps_vec3); sz[n++] = capacity * sizeof(ps_vec3); }
@@ -312,6 +320,7 @@ ps_status ps_world_reserve(ps_world *w, size_t capacity) {
         if (st != PS_OK) return st;
     }
     for (int i = 0; i < n; i++) {
+        if (sz[i] == 0) continue; /* a column the world does not keep */
         nb[i] = ps__alloc(w, sz[i]);
         if (!nb[i]) {
             for (int j = 0; j < i; j++) ps__free(w, nb[j], sz[j]);
@@ -321,15 +330,15 @@ ps_status ps_world_reserve(ps_world *w, size_t capacity) {
     }
     int k = 0;
     for (int c = 0; c < w->ncols; c++, k++) {
+        if (!nb[k]) continue;
         size_t e = w->cols[c].esize;
-        memcpy(nb[k], w->cols[c].data, w->count * e);
-        memset((unsigned char *)nb[k] + w->count * e, 0, (capacity - w->count) * e);
+        /* the ID column's rows past count hold the free slots' next ids */
+        size_t keep = c == PS_COL_ID ? w->count + w->nfree : w->count;
+        memcpy(nb[k], w->cols[c].data, keep * e);
+        memset((unsigned char *)nb[k] + keep * e, 0, (capacity - keep) * e);
         ps__free(w, w->cols[c].data, w->cap * e);
         w->cols[c].data = nb[k];
     }
-    memcpy(nb[k], w->slot_gen, w->nslots * sizeof(uint32_t));
-    ps__free(w, w->slot_gen, w->cap * sizeof(uint32_t));
-    w->slot_gen = (uint32_t *)nb[k++];
     memcpy(nb[k], w->slot_row, w->nslots * sizeof(uint32_t));
     ps__free(w, w->slot_row, w->cap * sizeof(uint32_t));
     w->slot_row = (uint32_t *)nb[k++];
@@ -354,9 +363,9 @@ ps_status ps_world_reserve(ps_world *w, size_t capacity) {
 /* ---- ids ------------------------------------------------------------------------- */
 
 static int lookup(const ps_world *w, ps_id id, size_t *row) {
-    uint32_t slot = (uint32_t)(id & 0xFFFFFFFFu), gen = (uint32_t)(id >> 32);
-    if (gen == 0 || slot >= w->nslots || w->slot_gen[slot] != gen) return 0;
-    uint32_t r = w->slot_row[slot];
+    uint32_t slot = (uint32_t)(id & 0xFFFFFFFFu);
+    if (slot >= w->nslots) return 0;
+    uint32_t r = w->slot_row[slot]; /* free and retired slots: >= PS_SLOT_FREE > count */
     if (r >= w->count || W_ID(w)[r] != id) return 0;
     if (row) *row = r;
     return 1;
@@ -377,20 +386,12 @@ ps_status ps_row(const ps_world *w, ps_id id, size_t *out_row) {
 
 /* ---- spawn / despawn ------------------------------------------------------------- */
 
-/* Free slots on the list, counted up to `enough` (so a spawn of n walks at most n). */
-static size_t free_slots(const ps_world *w, size_t enough) {
-    size_t n = 0;
-    for (uint32_t s = w->free_head; s != PS_ROW_NONE && n < enough; s = w->slot_row[s]) n++;
-    return n;
-}
-
 static ps_status make_room(ps_world *w, size_t n) {
     if (n > 0x7FFFFFFFu - w->count)
         return ps__fail(w, PS_ERR_CAPACITY, "too many particles");
     size_t need = w->count + n;
     /* slots: the free list first, then fresh slots below cap */
-    size_t fresh = w->cap - w->nslots;
-    int slots_ok = fresh >= n || fresh + free_slots(w, n - fresh) >= n;
+    int slots_ok = w->cap - w->nslots + w->nfree >= n;
     if (need <= w->cap && slots_ok) return PS_OK;
     if (w->arena)
         return ps__fail(w, PS_ERR_CAPACITY, "arena world is full: %zu live, capacity %zu, %zu asked",
@@ -408,9 +409,9 @@ static ps_status check_particle(ps_world *w, size_t i, const ps_vec3 *p, const p
     if (v && !ps__vec_finite(v))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: velocity is not finite", i);
     /* 1 / m must be finite too: a denormal mass would make the inverse mass infinite */
-    if (!PS_ISFINITE(m) || !(m > 0) || !PS_ISFINITE(1 / m))
+    if (!PS_ISFINITE(m) || !(m > 0) || !PS_ISFINITE(1 / m) || !(1 / m > 0))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: mass must be finite and > 0 (with "
-                        "a finite 1/m), got %g", i, PS_RV(m));
+                        "a finite, non-zero 1/m), got %g", i, PS_RV(m));
     return PS_OK;
 }
 
@@ -426,27 +427,25 @@ ps_status ps_spawn_batch(ps_world *w, size_t n, const ps_vec3 *pos, const ps_vec
     ps_status st = make_room(w, n);
     if (st != PS_OK) return st;
     for (size_t i = 0; i < n; i++) {
-        uint32_t slot;
-        if (w->free_head != PS_ROW_NONE) {
-            slot = w->free_head;
-            w->free_head = w->slot_row[slot];
+        size_t r = w->count;
+        ps_id id;
+        if (w->nfree) { /* the most recently freed slot's next id waits in row r */
+            id = W_ID(w)[r];
+            w->nfree--;
         } else {
-            slot = w->nslots++;
-            w->slot_gen[slot] = 1;
+            id = ((ps_id)1 << 32) | w->nslots++;
         }
-        size_t r = w->count++;
-        ps_id id = ((ps_id)w->slot_gen[slot] << 32) | slot;
-        w->slot_row[slot] = (uint32_t)r;
+        w->count++;
+        w->slot_row[(uint32_t)(id & 0xFFFFFFFFu)] = (uint32_t)r;
         for (int c = PS_COL_BUILTIN; c < w->ncols; c++)
             memset((unsigned char *)w->cols[c].data + r * w->cols[c].esize, 0, w->cols[c].esize);
         ps_real m = mass ? mass[i] : 1;
         W_X(w)[r] = pos[i];
         if (vel) W_V(w)[r] = vel[i];
         else memset(&W_V(w)[r], 0, sizeof(ps_vec3));
-        memset(&W_F(w)[r], 0, sizeof(ps_vec3));
+        if (W_F(w)) memset(&W_F(w)[r], 0, sizeof(ps_vec3));
         W_M(w)[r] = m;
         W_IM(w)[r] = 1 / m;
-        W_FLAGS(w)[r] = 0;
         W_GROUPS(w)[r] = groups ? groups[i] : 1u;
         W_ID(w)[r] = id;
         if (out_ids) out_ids[i] = id;
@@ -471,22 +470,23 @@ static void remove_row(ps_world *w, size_t row) {
         for (int c = 0; c < w->ncols; c++) {
             size_t e = w->cols[c].esize;
             unsigned char *d = (unsigned char *)w->cols[c].data;
-            memcpy(d + row * e, d + last * e, e);
+            if (d) memcpy(d + row * e, d + last * e, e);
         }
         ps_id moved = W_ID(w)[row];
         w->slot_row[(uint32_t)(moved & 0xFFFFFFFFu)] = (uint32_t)row;
     }
     w->count--;
     uint32_t slot = (uint32_t)(id & 0xFFFFFFFFu);
-    uint32_t gen = w->slot_gen[slot] + 1;
-    w->slot_gen[slot] = gen;
+    uint32_t gen = (uint32_t)(id >> 32) + 1;
     if (gen == 0) {
         /* generation space used up: the slot is retired, never handed out again */
         w->slot_row[slot] = PS_ROW_NONE;
         return;
     }
-    w->slot_row[slot] = w->free_head;
-    w->free_head = slot;
+    /* the vacated last row keeps the slot's next id (the free ids sit at [count, ..)) */
+    W_ID(w)[last] = ((ps_id)gen << 32) | slot;
+    w->slot_row[slot] = PS_SLOT_FREE | (uint32_t)last;
+    w->nfree++;
 }
 
 ps_status ps_despawn(ps_world *w, ps_id id) {
@@ -501,20 +501,25 @@ ps_status ps_despawn_batch(ps_world *w, size_t n, const ps_id *ids) {
     if (!w) return PS_ERR_INVALID_ARG;
     if (n == 0) return PS_OK;
     if (!ids) return ps__fail(w, PS_ERR_INVALID_ARG, "ids are NULL");
-    size_t i, row;
+    size_t i, row = 0;
     ps_status st = PS_OK;
+    /* a live id of the batch is marked by PS_SLOT_FREE on its slot's row (a live row is
+     * < count, a real free slot's position >= count): a second lookup then fails */
     for (i = 0; i < n; i++) {
-        if (!lookup(w, ids[i], &row)) { st = stale(w, ids[i]); break; }
-        if (W_FLAGS(w)[row] & MARK_FLAG) {
-            st = ps__fail(w, PS_ERR_INVALID_ARG, "id %llu appears twice in the batch",
-                          (unsigned long long)ids[i]);
+        if (!lookup(w, ids[i], &row)) {
+            uint32_t slot = (uint32_t)(ids[i] & 0xFFFFFFFFu);
+            uint32_t r = slot < w->nslots ? w->slot_row[slot] : PS_ROW_NONE;
+            if (r != PS_ROW_NONE && (r & PS_SLOT_FREE) && (r & ~PS_SLOT_FREE) < w->count &&
+                W_ID(w)[r & ~PS_SLOT_FREE] == ids[i])
+                st = ps__fail(w, PS_ERR_INVALID_ARG, "id %llu appears twice in the batch",
+                              (unsigned long long)ids[i]);
+            else
+                st = stale(w, ids[i]);
             break;
         }
-        W_FLAGS(w)[row] |= MARK_FLAG;
+        w->slot_row[(uint32_t)(ids[i] & 0xFFFFFFFFu)] |= PS_SLOT_FREE;
     }
-    for (size_t j = 0; j < i; j++) {
-        if (lookup(w, ids[j], &row)) W_FLAGS(w)[row] &= ~MARK_FLAG;
-    }
+    for (size_t j = 0; j < i; j++) w->slot_row[(uint32_t)(ids[j] & 0xFFFFFFFFu)] &= ~PS_SLOT_FREE;
     if (st != PS_OK) return st;
     for (i = 0; i < n; i++) {
         lookup(w, ids[i], &row);
@@ -527,11 +532,11 @@ ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass) {
     size_t row;
     if (!w) return PS_ERR_INVALID_ARG;
     if (!lookup(w, id, &row)) return stale(w, id);
-    if (!PS_ISFINITE(mass) || !(mass > 0) || !PS_ISFINITE(1 / mass))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "mass must be finite and > 0 (with a finite 1/m), "
-                        "got %g", PS_RV(mass));
+    if (!PS_ISFINITE(mass) || !(mass > 0) || !PS_ISFINITE(1 / mass) || !(1 / mass > 0))
+        return ps__fail(w, PS_ERR_INVALID_ARG, "mass must be finite and > 0 (with a finite, "
+                        "non-zero 1/m), got %g", PS_RV(mass));
     W_M(w)[row] = mass;
-    if (!(W_FLAGS(w)[row] & PS_FLAG_PINNED)) W_IM(w)[row] = 1 / mass;
+    if (W_IM(w)[row] != 0) W_IM(w)[row] = 1 / mass; /* pinned: stays 0 */
     return PS_OK;
 }
 
@@ -540,14 +545,17 @@ ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned) {
     if (!w) return PS_ERR_INVALID_ARG;
     if (!lookup(w, id, &row)) return stale(w, id);
     if (pinned) {
-        W_FLAGS(w)[row] |= PS_FLAG_PINNED;
         W_IM(w)[row] = 0;
         memset(&W_V(w)[row], 0, sizeof(ps_vec3));
     } else {
-        W_FLAGS(w)[row] &= ~PS_FLAG_PINNED;
         W_IM(w)[row] = 1 / W_M(w)[row];
     }
     return PS_OK;
+}
+
+int ps_pinned(const ps_world *w, ps_id id) {
+    size_t row;
+    return w && lookup(w, id, &row) && W_IM(w)[row] == 0;
 }
 
 ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups) {
@@ -567,7 +575,6 @@ ps_vec3 *ps_world_velocities(ps_world *w) { return W_V(w); }
 ps_vec3 *ps_world_forces(ps_world *w) { return W_F(w); }
 const ps_real *ps_world_masses(const ps_world *w) { return W_M(w); }
 const ps_real *ps_world_inv_masses(const ps_world *w) { return W_IM(w); }
-const uint32_t *ps_world_flags(const ps_world *w) { return W_FLAGS(w); }
 const uint32_t *ps_world_groups(const ps_world *w) { return W_GROUPS(w); }
 const ps_id *ps_world_ids(const ps_world *w) { return W_ID(w); }
 

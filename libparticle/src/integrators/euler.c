@@ -3,6 +3,7 @@
 #include "../core/internal.h"
 
 static ps_status step(const ps_block *b, ps_real t, ps_real h) {
+#ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
     if (b->w->plan.nforce == 0) {
         /* folded forces only: one pass, the same arithmetic as below */
         const ps_linear L = b->w->plan.lin;
@@ -19,6 +20,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
         }
         return PS_OK;
     }
+#endif
     ps_status st = ps__block_accel(b, t, b->x, b->v, b->a);
     if (st != PS_OK) return st;
     ps_vec3 *x = b->x, *v = b->v;

@@ -8,6 +8,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
     ps_vec3 *x0 = b->s[0], *v0 = b->s[1], *sx = b->s[2], *sv = b->s[3];
     const size_t n = b->n;
     const ps_real hh = h / 2;
+#ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
     if (b->w->plan.nforce == 0) {
         /* folded forces only (a depends on v alone): one pass per row with the stages in
          * registers, the same arithmetic as the general path below */
@@ -47,6 +48,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
         }
         return PS_OK;
     }
+#endif
     memcpy(x0, x, n * sizeof(ps_vec3));
     memcpy(v0, v, n * sizeof(ps_vec3));
     /* k1 at (t, x0, v0) */

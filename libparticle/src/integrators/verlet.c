@@ -12,6 +12,7 @@
 static ps_status step(const ps_block *b, ps_real t, ps_real h) {
     ps_vec3 *x = b->x, *v = b->v, *a = b->a, *vh = b->s[0];
     const ps_real hh = h / 2;
+#ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
     if (b->w->plan.nforce == 0) {
         /* folded forces only: one pass, the same arithmetic as below */
         const ps_linear L = b->w->plan.lin;
@@ -35,6 +36,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
         }
         return PS_OK;
     }
+#endif
     ps_status st = ps__block_accel(b, t, x, v, a);
     if (st != PS_OK) return st;
     for (size_t i = 0; i < b->n; i++) {

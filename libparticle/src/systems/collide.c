@@ -79,6 +79,7 @@ static ps_status validate_plane(const void *def, char *msg, size_t n) {
     return check_response(d->restitution, d->friction, msg, n);
 }
 
+#ifndef PS_COLLIDE_PLANES_ONLY
 static ps_status validate_sphere(const void *def, char *msg, size_t n) {
     const ps_sphere_def *d = (const ps_sphere_def *)def;
     if (!ps__vec_finite(&d->center)) {
@@ -114,9 +115,22 @@ static ps_status validate_box(const void *def, char *msg, size_t n) {
     }
     return check_response(d->restitution, d->friction, msg, n);
 }
+#else
+/* -DPS_COLLIDE_PLANES_ONLY: the sphere and box classes exist (so code naming them still
+ * builds) but refuse every def, so no such system is ever made. */
+static ps_status validate_compiled_out(const void *def, char *msg, size_t n) {
+    (void)def;
+    ps__format(msg, n, "spheres and boxes are compiled out of this build "
+               "(PS_COLLIDE_PLANES_ONLY: planes only)");
+    return PS_ERR_UNSUPPORTED;
+}
+#define validate_sphere validate_compiled_out
+#define validate_box validate_compiled_out
+#endif /* PS_COLLIDE_PLANES_ONLY */
 
 /* ---- geometry --------------------------------------------------------------------- */
 
+#ifndef PS_COLLIDE_PLANES_ONLY
 static ps_real comp(const ps_vec3 *v, int a) { return a == 0 ? v->x : a == 1 ? v->y : v->z; }
 
 static ps_vec3 axis(int a, ps_real sign) {
@@ -126,12 +140,18 @@ static ps_vec3 axis(int a, ps_real sign) {
     else e.z = sign;
     return e;
 }
+#endif
 
 /* Recomputes what the state derives from the params (validated). */
 static void derive(ps_system *s, ps__coll *c) {
     const ps_system_class *cls = ps_system_class_of(s);
     const void *p = ps_system_params(s);
+#ifdef PS_COLLIDE_PLANES_ONLY
+    (void)cls; /* every collider is a plane */
+    {
+#else
     if (cls == &ps_plane_class) {
+#endif
         const ps_plane_def *d = (const ps_plane_def *)p;
         /* scale by the largest component first: no overflow or underflow in |n|^2 */
         ps_real m = PS_FABS(d->normal.x);
@@ -150,7 +170,9 @@ static void derive(ps_system *s, ps__coll *c) {
         c->kf = d->friction;
         c->nsurf = 1;
         c->tunnel = 0;
-    } else if (cls == &ps_sphere_class) {
+    }
+#ifndef PS_COLLIDE_PLANES_ONLY
+    else if (cls == &ps_sphere_class) {
         const ps_sphere_def *d = (const ps_sphere_def *)p;
         c->kind = COLL_SPHERE;
         c->inside = d->inside;
@@ -173,11 +195,17 @@ static void derive(ps_system *s, ps__coll *c) {
         c->nsurf = d->inside ? 6 : 1;
         c->tunnel = !d->inside;
     }
+#endif
 }
 
 ps_real ps__coll_d(const ps__coll *c, int k, const ps_vec3 *x) {
+#ifdef PS_COLLIDE_PLANES_ONLY
+    (void)k;
+#else
     if (c->kind == COLL_PLANE)
+#endif
         return c->n.x * (x->x - c->c.x) + c->n.y * (x->y - c->c.y) + c->n.z * (x->z - c->c.z);
+#ifndef PS_COLLIDE_PLANES_ONLY
     if (c->kind == COLL_SPHERE) {
         ps_real dx = x->x - c->c.x, dy = x->y - c->c.y, dz = x->z - c->c.z;
         ps_real r = PS_SQRT(dx * dx + dy * dy + dz * dz);
@@ -200,13 +228,16 @@ ps_real ps__coll_d(const ps__coll *c, int k, const ps_vec3 *x) {
     if ((t = c->lo.z - x->z) > e) e = t;
     if ((t = x->z - c->hi.z) > e) e = t;
     return e;
+#endif
 }
 
 ps_real ps__coll_dist(const ps__coll *c, int k, const ps_vec3 *x, ps_vec3 *nrm, int *face) {
     *face = 0;
     if (c->kind == COLL_PLANE) {
         *nrm = c->n;
-    } else if (c->kind == COLL_SPHERE) {
+    }
+#ifndef PS_COLLIDE_PLANES_ONLY
+    else if (c->kind == COLL_SPHERE) {
         ps_vec3 d = {x->x - c->c.x, x->y - c->c.y, x->z - c->c.z};
         ps_real r = PS_SQRT(ps__dot(&d, &d));
         ps_vec3 u = {0, 1, 0}; /* at the centre any direction is as good: a fixed one */
@@ -241,13 +272,16 @@ ps_real ps__coll_dist(const ps__coll *c, int k, const ps_vec3 *x, ps_vec3 *nrm, 
         *face = bf;
         *nrm = axis(bf / 2, bf % 2 == 0 ? -1 : 1);
     }
+#endif
     return ps__coll_d(c, k, x);
 }
 
+#ifndef PS_COLLIDE_PLANES_ONLY
 void ps__coll_sphere_normal(const ps__coll *c, const ps_vec3 *x, ps_vec3 *nrm) {
     int f;
     (void)ps__coll_dist(c, 0, x, nrm, &f);
 }
+#endif
 
 /* ---- lifetime --------------------------------------------------------------------- */
 
@@ -354,6 +388,7 @@ size_t ps_collide_arena_bytes(size_t capacity, size_t colliders, size_t log_entr
 }
 
 /* ---- snapshots -------------------------------------------------------------------- */
+#ifndef PS_NO_SNAPSHOT
 
 /* The geometry comes back from the params; what is saved is the last step's record
  * (stats and log) and the log's capacity. */
@@ -408,15 +443,20 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     c->dropped = dropped;
     return PS_OK;
 }
+#define COLLIDER_SNAPSHOT_HOOKS .save = save, .load = load,
+#else
+#define COLLIDER_SNAPSHOT_HOOKS
+#endif /* PS_NO_SNAPSHOT */
 
 /* ---- classes ---------------------------------------------------------------------- */
 
 #define COLLIDER_CLASS(NAME, DEF, VALIDATE)                                               \
     {                                                                                     \
-        .name = NAME, .phase = PS_PHASE_COLLIDE, .flags = PS_SYSTEM_LOCAL,                \
+        .name = NAME, .phase = PS_PHASE_COLLIDE,                                          \
+        .flags = PS_SYSTEM_LOCAL | PS__SYSTEM_SEES_FOLDED, /* collide_contact.c */        \
         .params_size = sizeof(DEF), .validate = VALIDATE, .create = create,               \
         .destroy = destroy, .apply = ps__collide_apply, .run = ps__collide_run,           \
-        .on_params = on_params, .save = save, .load = load, .begin = ps__collide_begin,   \
+        .on_params = on_params, COLLIDER_SNAPSHOT_HOOKS .begin = ps__collide_begin,       \
     }
 
 const ps_system_class ps_plane_class = COLLIDER_CLASS("plane", ps_plane_def, validate_plane);

@@ -1,41 +1,64 @@
-/* What the colliders do in a step: the contact state at the start of each sub-step
- * (begin), the contact and friction force (a late force, apply), and the impacts after
- * the integrator (run), with the exact contact state by bisection on the sub-step path.
- * collide.h describes the behaviour; this file says how.
+/* What the colliders do in a step: the contact state at the start of each sub-step, the
+ * contact and friction force (a late force, apply), and the impacts after the integrator,
+ * with the exact contact state by bisection on the sub-step path. collide.h describes
+ * the behaviour; this file says how.
  *
  * One collider does the work for all: the leader, the first collider in the step's
  * force list (the enabled ones, in run order). The other colliders' hooks return at
  * once. So a particle meets all surfaces in one pass, in the order of time, and the
  * friction of several contacts shares one budget.
  *
- * Per-particle data lives in four world columns (they grow and move with the rows):
- * x0, v0 = s_n (copied at begin), touch (number of contacts | TOUCH_STATIC) and the
- * contact record (colliders, faces, sliding direction). Between begin and run no row
- * is added or removed (the step never changes the row count inside its sub-steps).
+ * Where the work runs. When the step's plan is local (every force local, integrator not
+ * whole-state: the step advances the rows chunk by chunk), the leader's begin hook hands
+ * two hooks to the step's chunk loop (ps_plan.chunk_pre/chunk_post, step.c), so that all
+ * of it happens while a chunk of PS_CHUNK rows is in cache:
+ *   pre   keep s_n of the chunk (the guard's backup of the chunk when the step made one,
+ *         else a copy into the first rows of the x0/v0 columns, reused chunk after chunk),
+ *         then decide the contact state of the rows that may touch something: not the
+ *         rows the last end check marked far from every surface (TOUCH_FAR, see
+ *         far_marks_hold for when the marks hold), not the chunks whose bounding box is
+ *         far from every surface; a chunk where no row touches anything takes the
+ *         integrator's folded-only path (the contact force is the only force system and
+ *         adds nothing there);
+ *   post  the end check: the chunk's bounding box against every collider first (exact:
+ *         see bbox_clear), then row by row near a surface (one signed distance per
+ *         collider, plus the segment test of the outside of spheres and boxes), the event
+ *         loop for the rows that cross, touch or slide, and the far marks.
+ * The collide-phase run hook then has nothing left to do. Otherwise (springs, flocks,
+ * fluids, GSL: the rows cannot be stepped alone) begin keeps s_n of all rows in the
+ * x0/v0 columns and decides the contact state of all rows, and run does the end check
+ * and the event loop after the integrator, with the fallback path (collide.h).
  *
- * Cost when nothing collides: begin copies x, v and computes one signed distance per
- * particle and collider; run computes one more at the end state (plus, for the outside
- * of spheres and boxes, a segment test against s_n). Only particles that cross, touch
- * or slide go through the event loop. */
+ * Folded forces. Uniform linear forces (gravity, drag, uniform wind) stay folded into
+ * the integrator's coefficients with colliders present: the contact force adds them
+ * itself when it needs a row's total force, X = m g [unpinned] + b - c v (lin_force, the
+ * arithmetic of ps_world_compute_forces), works on the total T = F + X, and leaves
+ * T' - X in the force array; the step's accelerations g + k (F' + b - c v) are then
+ * k T' up to rounding. A particle held at rest (static contact, total force within the
+ * friction cone: T' = 0) would get an acceleration of the order of the rounding of
+ * k m g - g (k = 1/m rounded) instead of exactly zero, so the exact answer is restored:
+ * a row that every force evaluation of the sub-step held (TOUCH_HELD) and that started
+ * it with v = 0 ends it exactly at s_n, as the integrator does with a zero force.
+ *
+ * Per-particle data lives in four world columns (they grow and move with the rows):
+ * x0, v0 (s_n: all rows in the fallback, one chunk's worth when fused), touch (number of
+ * contacts | TOUCH_STATIC | TOUCH_HELD | TOUCH_BEHIND, or TOUCH_FAR alone) and the
+ * contact record (colliders, faces, sliding direction). No row is added or removed
+ * inside a step's sub-steps.
+ *
+ * Cost when nothing collides (fused), per chunk: the copy of s_n, a look at its far
+ * marks, the integrator's own folded-only pass, one bounding box of the end positions
+ * (which also prefetches the next chunk) and one box test per collider. Only particles
+ * that cross, touch or slide go through the event loop, and a particle that touches
+ * nothing is re-run (bisection) with the folded-only path too. */
 #include "collide_private.h"
 
 #ifndef PS_NO_COLLIDE
 
-#define MAX_LIST 32 /* = MAX_COLLIDERS in collide.c */
+#define MAX_LIST PS__COLL_LIST
 #define CONTACT_MAX PS_COLLIDE_MAX_CONTACTS
 
-typedef struct cctx {
-    ps_world *w;
-    size_t n;
-    ps_system *sys[MAX_LIST];
-    ps__coll *cl[MAX_LIST];
-    uint32_t any_group;   /* union of the colliders' groups */
-    ps_vec3 *x0, *v0;
-    uint8_t *touch;
-    ps__contact *rec;
-    ps_real h, tol, vtol;
-    int exact;            /* re-run paths with the integrator (local plan) */
-} cctx;
+typedef ps__cctx cctx;
 
 /* A piece of a particle's path within the sub-step: from (xs, vs) at ts over dt, ending
  * at (xe, ve). Exact mode re-runs the integrator from the start; the fallback uses the
@@ -68,13 +91,18 @@ static unsigned slot_of(const ps_world *w, const ps_system *s) {
     return (unsigned)(s - w->systems);
 }
 
-static void gather(cctx *c, ps_world *w, ps_real h) {
+static void gather(cctx *c, ps_world *w, ps_real t, ps_real h) {
     c->w = w;
     c->n = 0;
     c->any_group = 0;
-    for (size_t k = 0; k < w->plan.nforce && c->n < MAX_LIST; k++) {
+    c->only_colliders = 1;
+    for (size_t k = 0; k < w->plan.nforce; k++) {
         ps_system *s = w->plan.force[k];
-        if (!ps__is_collider_class(s->cls)) continue;
+        if (!ps__is_collider_class(s->cls)) {
+            c->only_colliders = 0;
+            continue;
+        }
+        if (c->n >= MAX_LIST) continue;
         c->sys[c->n] = s;
         c->cl[c->n] = (ps__coll *)s->state;
         c->any_group |= s->group;
@@ -85,10 +113,15 @@ static void gather(cctx *c, ps_world *w, ps_real h) {
     c->v0 = (ps_vec3 *)ps_world_column(w, f->col_v0);
     c->touch = (uint8_t *)ps_world_column(w, f->col_touch);
     c->rec = (ps__contact *)ps_world_column(w, f->col_rec);
+    c->t = t;
     c->h = h;
     c->tol = PS_COLLIDE_TOL;
     c->vtol = PS_COLLIDE_TOL / h;
     c->exact = w->plan.local && !w->integ->whole_state;
+    c->fused = 0;
+    c->far_ok = 0;
+    c->sx = c->sv = NULL;
+    c->row0 = 0;
 }
 
 static const ps__coll *coll_at(const ps_world *w, unsigned slot) {
@@ -104,22 +137,64 @@ static void vzero(ps_vec3 *v) { v->x = v->y = v->z = 0; }
  * or sliding and along which direction. Returns the touch byte; fills rec if non-zero. */
 static unsigned decide(const cctx *c, const ps_vec3 *x, const ps_vec3 *v, uint32_t groups,
                        ps__contact *rec) {
-    unsigned n = 0;
+    unsigned n = 0, behind = 0;
     ps_vec3 nr[CONTACT_MAX];
-    for (size_t i = 0; i < c->n && n < CONTACT_MAX; i++) {
+    for (size_t i = 0; i < c->n; i++) {
         if (!(groups & c->sys[i]->group)) continue;
+        if (n >= CONTACT_MAX) { /* surfaces left unexamined: assume one is behind */
+            behind = TOUCH_BEHIND;
+            break;
+        }
         const ps__coll *cl = c->cl[i];
         /* most particles are far from every surface: one distance says so */
         ps_real dm = ps__coll_dmin(cl, x);
-        if (dm > c->tol || (cl->nsurf == 1 && dm < -c->tol)) continue;
-        for (int k = 0; k < cl->nsurf && n < CONTACT_MAX; k++) {
+        if (dm > c->tol) continue;
+        if (cl->nsurf == 1 && dm < -c->tol) {
+            behind = TOUCH_BEHIND;
+            continue;
+        }
+        /* the inside of a box: its six faces' distances at once (ps__coll_d's own
+         * expressions), and their normals (ps__coll_dist's) */
+        ps_real dbox[6];
+#ifndef PS_COLLIDE_PLANES_ONLY
+        const int box_in = cl->kind == COLL_BOX && cl->inside;
+#else
+        const int box_in = 0;
+#endif
+        if (box_in) {
+            dbox[0] = x->x - cl->lo.x;
+            dbox[1] = cl->hi.x - x->x;
+            dbox[2] = x->y - cl->lo.y;
+            dbox[3] = cl->hi.y - x->y;
+            dbox[4] = x->z - cl->lo.z;
+            dbox[5] = cl->hi.z - x->z;
+        }
+        for (int k = 0; k < cl->nsurf; k++) {
+            if (n >= CONTACT_MAX) {
+                behind = TOUCH_BEHIND;
+                break;
+            }
             ps_vec3 N;
             int face;
-            ps_real d = ps__coll_d(cl, k, x);
-            if (!(d <= c->tol && d >= -c->tol)) continue;
-            (void)ps__coll_dist(cl, k, x, &N, &face);
+            ps_real d = box_in ? dbox[k] : ps__coll_d(cl, k, x);
+            if (!(d <= c->tol && d >= -c->tol)) {
+                if (!(d >= 0)) behind = TOUCH_BEHIND;
+                continue;
+            }
+            if (box_in) {
+                face = k;
+                vzero(&N);
+                if (k / 2 == 0) N.x = k % 2 == 0 ? 1 : -1;
+                else if (k / 2 == 1) N.y = k % 2 == 0 ? 1 : -1;
+                else N.z = k % 2 == 0 ? 1 : -1;
+            } else {
+                (void)ps__coll_dist(cl, k, x, &N, &face);
+            }
             ps_real vn = ps__dot(v, &N);
-            if (!(vn <= c->vtol && vn >= -c->vtol)) continue;
+            if (!(vn <= c->vtol && vn >= -c->vtol)) {
+                if (!(d >= 0)) behind = TOUCH_BEHIND;
+                continue;
+            }
             rec->slot[n] = (uint8_t)slot_of(c->w, c->sys[i]);
             rec->face[n] = (uint8_t)face;
             nr[n] = N;
@@ -132,23 +207,12 @@ static unsigned decide(const cctx *c, const ps_vec3 *x, const ps_vec3 *v, uint32
     ps_real sp = PS_SQRT(ps__dot(&vt, &vt));
     if (sp <= c->vtol) {
         vzero(&rec->dir);
-        return n | TOUCH_STATIC;
+        return n | TOUCH_STATIC | TOUCH_HELD | behind;
     }
     rec->dir.x = vt.x / sp;
     rec->dir.y = vt.y / sp;
     rec->dir.z = vt.z / sp;
-    return n;
-}
-
-/* Is x within the touching distance of some surface (a quick test before decide)? */
-static inline int near_any(const cctx *c, const ps_vec3 *x, uint32_t groups) {
-    for (size_t i = 0; i < c->n; i++) {
-        if (!(groups & c->sys[i]->group)) continue;
-        const ps__coll *cl = c->cl[i];
-        ps_real dm = ps__coll_dmin(cl, x);
-        if (!(dm > c->tol || (cl->nsurf == 1 && dm < -c->tol))) return 1;
-    }
-    return 0;
+    return n | behind;
 }
 
 static int touching(unsigned touch, const ps__contact *rec, unsigned slot, int face) {
@@ -159,9 +223,10 @@ static int touching(unsigned touch, const ps__contact *rec, unsigned slot, int f
 
 /* The contact force on a particle at x with total force *f of the other systems:
  * cancel what pushes into the touched surfaces, then Coulomb friction with the budget
- * sum k_f F_N (static: hold while |F_T| <= budget; sliding: -budget along dir). */
-static void contact_force(const ps_world *w, unsigned touch, const ps__contact *rec,
-                          const ps_vec3 *x, ps_vec3 *f) {
+ * sum k_f F_N (static: hold while |F_T| <= budget; sliding: -budget along dir). Returns
+ * 1 if it holds the particle (static, *f set to exactly zero). */
+static int contact_force(const ps_world *w, unsigned touch, const ps__contact *rec,
+                         const ps_vec3 *x, ps_vec3 *f) {
     unsigned n = touch & TOUCH_COUNT;
     ps_vec3 nr[CONTACT_MAX];
     ps_vec3 F = *f;
@@ -193,7 +258,7 @@ static void contact_force(const ps_world *w, unsigned touch, const ps__contact *
             /* held: exactly no force, not the round-off of the cancellation */
             if (!pull) {
                 vzero(f);
-                return;
+                return 1;
             }
             vzero(&ft);
         } else {
@@ -208,59 +273,371 @@ static void contact_force(const ps_world *w, unsigned touch, const ps__contact *
     f->x = fnorm.x + ft.x;
     f->y = fnorm.y + ft.y;
     f->z = fnorm.z + ft.z;
+    return 0;
 }
 
-/* ---- hooks: begin and apply -------------------------------------------------------- */
+/* ---- hooks: begin, the chunk hooks, apply ------------------------------------------ */
+
+/* The contact state of rows [r0, r0 + n) at the start of the sub-step. Returns the OR of
+ * their touch bytes (0: no row of them touches anything). */
+static unsigned decide_rows(cctx *c, size_t r0, size_t n) {
+    ps_world *w = c->w;
+    const ps_vec3 *x = W_X(w), *v = W_V(w);
+    const ps_real *im = W_IM(w);
+    const uint32_t *g = W_GROUPS(w);
+    unsigned any = 0;
+    for (size_t r = r0; r < r0 + n; r++) {
+        unsigned tb = 0;
+        if (c->far_ok && c->touch[r] == TOUCH_FAR) continue; /* far at the last end check */
+        if (im[r] != 0 && (g[r] & c->any_group)) tb = decide(c, &x[r], &v[r], g[r], &c->rec[r]);
+        c->touch[r] = (uint8_t)tb;
+        any |= tb;
+        for (unsigned j = 0; j < (tb & TOUCH_COUNT); j++) {
+            unsigned sl = c->rec[r].slot[j];
+            int seen = 0;
+            for (unsigned q = 0; q < j; q++) seen |= c->rec[r].slot[q] == sl;
+            if (!seen) ((ps__coll *)w->systems[sl].state)->touching++;
+        }
+    }
+    return any;
+}
+
+static ps_status resolve_rows(cctx *c, size_t r0, size_t n, const ps_vec3 *sx,
+                              const ps_vec3 *sv);
+
+/* ---- chunk tests: a chunk far from every surface needs nothing more ------------------ */
+
+/* -DPS_NO_FAST_PATHS (a code-size switch, docs/mcu.md) leaves them and the far marks
+ * out: every row is then decided and checked row by row, with the same results. */
+#ifndef PS_NO_FAST_PATHS
+
+/* Asks for the cache line at p (a hint; nothing where the compiler has no such thing). */
+#if defined(__GNUC__)
+#define PREFETCH(p) __builtin_prefetch((p), 0, 3)
+#else
+#define PREFETCH(p) ((void)(p))
+#endif
+
+static ps_real rmin(ps_real a, ps_real b) { return b < a ? b : a; }
+static ps_real rmax(ps_real a, ps_real b) { return b > a ? b : a; }
+
+/* The bounding box [lo, hi] of x[0, n) (n >= 1), two rows at a time (the pair first,
+ * then the running bound: short dependency chains, no spills). A NaN coordinate of the
+ * first row makes the box NaN (no test clears it); a NaN of a later row is left out,
+ * which is what the row tests do with it too (a NaN distance is never behind a surface,
+ * never touching). On the way it asks for the first `bytes` bytes at p1 and p2: the
+ * next chunk's positions and velocities, which the step reads first in the copy of s_n
+ * (that copy would otherwise wait for memory while nothing else runs: measured 10% of
+ * the step when nothing collides, docs/benchmarks.md). */
+static void bbox_pf(const ps_vec3 *x, size_t n, ps_vec3 *lo, ps_vec3 *hi, const char *p1,
+                    const char *p2, size_t bytes) {
+    ps_vec3 a = x[0], b = x[0];
+    size_t i = 1;
+    for (; i + 1 < n; i += 2) {
+        /* a line of each of p1, p2 per iteration: 64 bytes per two rows */
+        if (i * 32 < bytes) {
+            PREFETCH(p1 + i * 32);
+            PREFETCH(p2 + i * 32);
+        }
+        const ps_vec3 p = x[i], q = x[i + 1];
+        a.x = rmin(a.x, rmin(p.x, q.x));
+        a.y = rmin(a.y, rmin(p.y, q.y));
+        a.z = rmin(a.z, rmin(p.z, q.z));
+        b.x = rmax(b.x, rmax(p.x, q.x));
+        b.y = rmax(b.y, rmax(p.y, q.y));
+        b.z = rmax(b.z, rmax(p.z, q.z));
+    }
+    if (i < n) {
+        a.x = rmin(a.x, x[i].x);
+        a.y = rmin(a.y, x[i].y);
+        a.z = rmin(a.z, x[i].z);
+        b.x = rmax(b.x, x[i].x);
+        b.y = rmax(b.y, x[i].y);
+        b.z = rmax(b.z, x[i].z);
+    }
+    *lo = a;
+    *hi = b;
+}
+
+/* Is every point p of the box [lo, hi] at a distance d(p) > lim from every surface of cl
+ * (ps__coll_d as computed, bit for bit)? Each distance is computed at the point of the
+ * box that makes it smallest; floating-point subtraction, products by a constant, sums
+ * and sqrt are monotone, so the rounded distance there is a lower bound of the rounded
+ * distance of every point of the box. Box outside: its distance is the largest excess
+ * over the six faces, bounded below by the largest of the six excesses' lower bounds. */
+static int bbox_clear(const ps__coll *cl, const ps_vec3 *lo, const ps_vec3 *hi, ps_real lim) {
+#ifndef PS_COLLIDE_PLANES_ONLY
+    if (cl->kind == COLL_BOX) {
+        if (cl->inside) {
+            ps_real d = lo->x - cl->lo.x;
+            d = rmin(d, cl->hi.x - hi->x);
+            d = rmin(d, lo->y - cl->lo.y);
+            d = rmin(d, cl->hi.y - hi->y);
+            d = rmin(d, lo->z - cl->lo.z);
+            d = rmin(d, cl->hi.z - hi->z);
+            return d > lim;
+        }
+        ps_real e = cl->lo.x - hi->x;
+        e = rmax(e, lo->x - cl->hi.x);
+        e = rmax(e, cl->lo.y - hi->y);
+        e = rmax(e, lo->y - cl->hi.y);
+        e = rmax(e, cl->lo.z - hi->z);
+        e = rmax(e, lo->z - cl->hi.z);
+        return e > lim;
+    }
+    if (cl->kind == COLL_SPHERE) {
+        /* outside: the point of the box nearest to the centre; inside: the farthest */
+        const ps_real cc[3] = {cl->c.x, cl->c.y, cl->c.z};
+        const ps_real bl[3] = {lo->x, lo->y, lo->z}, bh[3] = {hi->x, hi->y, hi->z};
+        ps_real q[3];
+        for (int a = 0; a < 3; a++) {
+            if (!(bl[a] <= bh[a])) return 0; /* NaN */
+            if (cl->inside) q[a] = cc[a] - bl[a] > bh[a] - cc[a] ? bl[a] : bh[a];
+            else q[a] = cc[a] < bl[a] ? bl[a] : cc[a] > bh[a] ? bh[a] : cc[a];
+        }
+        ps_vec3 p = {q[0], q[1], q[2]};
+        return ps__coll_d(cl, 0, &p) > lim;
+    }
+#endif
+    ps_vec3 p;
+    p.x = cl->n.x >= 0 ? lo->x : hi->x;
+    p.y = cl->n.y >= 0 ? lo->y : hi->y;
+    p.z = cl->n.z >= 0 ? lo->z : hi->z;
+    return cl->n.x * (p.x - cl->c.x) + cl->n.y * (p.y - cl->c.y) + cl->n.z * (p.z - cl->c.z) > lim;
+}
+
+static void bbox(const ps_vec3 *x, size_t n, ps_vec3 *lo, ps_vec3 *hi) {
+    bbox_pf(x, n, lo, hi, (const char *)x, (const char *)x, 0);
+}
+
+/* Are all bytes of t[0, n) equal to `byte`? Eight at a time. */
+static int all_bytes(const uint8_t *t, size_t n, uint8_t byte) {
+    const uint64_t word = 0x0101010101010101ull * byte;
+    uint64_t acc = 0;
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        uint64_t u;
+        memcpy(&u, t + i, 8);
+        acc |= u ^ word;
+    }
+    for (; i < n; i++) acc |= (uint64_t)(t[i] ^ byte);
+    return acc == 0;
+}
+
+/* The end of chunk [r0, r0 + n) without the row-by-row check, if the chunk's box says
+ * that nothing happened in it: no row touched anything at the start, every row ends
+ * strictly in front of every surface (so the row test, d < 0, would find none behind:
+ * exactly) and (outside of spheres and boxes) every straight path s_n -> s_n+1, which
+ * lies in the box of both ends, stays farther than the touching distance from it. The
+ * rows are then marked TOUCH_FAR (all farther than the touching distance from every
+ * surface) or 0. Returns 0 if the chunk needs the row-by-row check. */
+static int chunk_quiet_end(cctx *c, size_t r0, size_t n) {
+    if (c->chunk_touch) return 0;
+    ps_vec3 lo, hi, slo, shi;
+    const size_t count = c->w->count, next = r0 + n;
+    const size_t m = next < count ? (count - next < PS_CHUNK ? count - next : PS_CHUNK) : 0;
+    bbox_pf(W_X(c->w) + r0, n, &lo, &hi, (const char *)(W_X(c->w) + next),
+            (const char *)(W_V(c->w) + next), m * sizeof(ps_vec3));
+    int start_box = 0, far = 1;
+    for (size_t i = 0; i < c->n; i++) {
+        const ps__coll *cl = c->cl[i];
+        if (!bbox_clear(cl, &lo, &hi, c->tol)) {
+            far = 0;
+            if (!bbox_clear(cl, &lo, &hi, 0)) return 0;
+        }
+        if (cl->tunnel) {
+            if (!start_box) bbox(c->sx, n, &slo, &shi);
+            start_box = 1;
+            ps_vec3 ulo = {rmin(lo.x, slo.x), rmin(lo.y, slo.y), rmin(lo.z, slo.z)};
+            ps_vec3 uhi = {rmax(hi.x, shi.x), rmax(hi.y, shi.y), rmax(hi.z, shi.z)};
+            /* with a margin: the row test of the segment is rounded too */
+            if (!bbox_clear(cl, &ulo, &uhi, c->tol)) return 0;
+        }
+    }
+    memset(c->touch + r0, far ? TOUCH_FAR : 0, n);
+    return 1;
+}
+#endif /* PS_NO_FAST_PATHS */
+
+/* Fused (step.c's chunk loop): before the integrator advances rows [row0, row0 + n). */
+static ps_status chunk_pre(void *ctx, size_t row0, size_t n, const ps_vec3 *sx,
+                           const ps_vec3 *sv, int *lin_only) {
+    cctx *c = &((ps__coll *)((ps_system *)ctx)->state)->cx;
+    ps_world *w = c->w;
+    if (!sx) {
+        /* s_n of the chunk, in the first rows of the x0/v0 columns (in cache after the
+         * first chunk); n <= count <= the columns' capacity */
+        memcpy(c->x0, W_X(w) + row0, n * sizeof(ps_vec3));
+        memcpy(c->v0, W_V(w) + row0, n * sizeof(ps_vec3));
+        sx = c->x0;
+        sv = c->v0;
+    }
+    c->sx = sx;
+    c->sv = sv;
+    c->row0 = row0;
+    unsigned any = 0;
+#ifndef PS_NO_FAST_PATHS
+    if (c->far_ok) {
+        /* the end of the last sub-step found these rows far from every surface */
+        if (!all_bytes(c->touch + row0, n, TOUCH_FAR)) any = decide_rows(c, row0, n);
+    } else {
+        /* most chunks are far from every surface: their box says so */
+        ps_vec3 lo, hi;
+        bbox(sx, n, &lo, &hi);
+        int near = 0;
+        for (size_t i = 0; i < c->n && !near; i++) near = !bbox_clear(c->cl[i], &lo, &hi, c->tol);
+        if (near) any = decide_rows(c, row0, n);
+        else memset(c->touch + row0, 0, n);
+    }
+#else
+    any = decide_rows(c, row0, n);
+#endif
+    c->chunk_touch = any != 0;
+    *lin_only = c->only_colliders && !any;
+    return PS_OK;
+}
+
+/* Fused: after the integrator advanced rows [row0, row0 + n). */
+static ps_status chunk_post(void *ctx, size_t row0, size_t n) {
+    cctx *c = &((ps__coll *)((ps_system *)ctx)->state)->cx;
+#ifndef PS_NO_FAST_PATHS
+    if (chunk_quiet_end(c, row0, n)) return PS_OK;
+#endif
+    return resolve_rows(c, row0, n, c->sx, c->sv);
+}
+
+#ifndef PS_NO_FAST_PATHS
+/* The geometry a collider's TOUCH_FAR marks depend on. */
+static void far_geometry(const ps__coll *cl, ps_real *g) {
+    const ps_real v[13] = {cl->n.x, cl->n.y, cl->n.z, cl->c.x, cl->c.y, cl->c.z, cl->r,
+                           cl->lo.x, cl->lo.y, cl->lo.z, cl->hi.x, cl->hi.y, cl->hi.z};
+    memcpy(g, v, sizeof v);
+}
+
+/* Do the TOUCH_FAR marks hold for this sub-step? Only if this leader marked the rows at
+ * the end of the sub-step just before it (the same step, or the last one, which then
+ * completed: a refused or failed step leaves the world's step count behind), with the
+ * same colliders and the same geometry. Rows spawned since have touch 0 (the world
+ * zeroes a new row's columns): they are decided like any unmarked row. Positions
+ * written directly between steps are not seen: see docs/collisions.md. */
+static int far_marks_hold(const ps__coll *lc, const cctx *c, int first) {
+    const ps_world *w = c->w;
+    if (!lc->far_set || lc->far_n != c->n) return 0;
+    if (first ? lc->far_steps + 1 != w->steps
+              : lc->far_steps != w->steps || lc->far_sub + 1 != lc->sub)
+        return 0;
+    for (size_t i = 0; i < c->n; i++) {
+        const ps__coll *cl = c->cl[i];
+        ps_real g[13];
+        far_geometry(cl, g);
+        if (c->sys[i]->seq != lc->far_seq[i] || cl->far_kind != cl->kind ||
+            cl->far_inside != cl->inside)
+            return 0;
+        for (int k = 0; k < 13; k++)
+            if (g[k] != cl->far_geo[k]) return 0;
+    }
+    return 1;
+}
+
+/* After a fused sub-step: what the marks were computed against. */
+static void far_marks_set(ps__coll *lc, const cctx *c) {
+    lc->far_set = 1;
+    lc->far_steps = c->w->steps;
+    lc->far_sub = lc->sub;
+    lc->far_n = c->n;
+    for (size_t i = 0; i < c->n; i++) {
+        ps__coll *cl = c->cl[i];
+        lc->far_seq[i] = c->sys[i]->seq;
+        cl->far_kind = cl->kind;
+        cl->far_inside = cl->inside;
+        far_geometry(cl, cl->far_geo);
+    }
+}
+#endif /* PS_NO_FAST_PATHS */
 
 ps_status ps__collide_begin(ps_system *s, ps_world *w, ps_real t, ps_real h) {
     if (s != leader(w)) return PS_OK;
-    const ps_linear *L = &w->plan.lin;
-    if (L->accel.x != 0 || L->accel.y != 0 || L->accel.z != 0 || L->force.x != 0 ||
-        L->force.y != 0 || L->force.z != 0 || L->damping != 0)
-        return ps__fail(w, PS_ERR_UNSUPPORTED, "%s: the contact force needs the total force, "
-                        "but the step folded linear forces", s->cls->name);
-    cctx c;
-    gather(&c, w, h);
+    ps__coll *lc = (ps__coll *)s->state;
+    cctx *c = &lc->cx;
+    gather(c, w, t, h);
     int first = t == w->time; /* the first sub-step of a step: a new record */
-    for (size_t i = 0; i < c.n; i++) {
-        ps__coll *cl = c.cl[i];
+    lc->sub = first ? 0 : lc->sub + 1;
+    for (size_t i = 0; i < c->n; i++) {
+        ps__coll *cl = c->cl[i];
         if (first) cl->impacts = cl->iterations = cl->dropped = cl->log_n = 0;
         cl->touching = 0;
     }
     const size_t count = w->count;
+#ifndef PS_NO_FAST_PATHS
+    int far_ok = far_marks_hold(lc, c, first);
+    lc->far_set = 0; /* until this sub-step has marked the rows again */
+#else
+    int far_ok = 0;
+#endif
     if (count == 0) return PS_OK;
-    memcpy(c.x0, W_X(w), count * sizeof(ps_vec3));
-    memcpy(c.v0, W_V(w), count * sizeof(ps_vec3));
-    const ps_vec3 *x = W_X(w), *v = W_V(w);
-    const ps_real *im = W_IM(w);
-    const uint32_t *g = W_GROUPS(w);
-    for (size_t r = 0; r < count; r++) {
-        unsigned tb = 0;
-        if (im[r] != 0 && (g[r] & c.any_group) && near_any(&c, &x[r], g[r]))
-            tb = decide(&c, &x[r], &v[r], g[r], &c.rec[r]);
-        c.touch[r] = (uint8_t)tb;
-        for (unsigned j = 0; j < (tb & TOUCH_COUNT); j++) {
-            unsigned sl = c.rec[r].slot[j];
-            int seen = 0;
-            for (unsigned q = 0; q < j; q++) seen |= c.rec[r].slot[q] == sl;
-            if (!seen) ((ps__coll *)w->systems[sl].state)->touching++;
-        }
+    if (c->exact) {
+        /* the step advances the rows chunk by chunk: the work joins its chunk loop */
+        c->fused = 1;
+        c->far_ok = far_ok;
+        w->plan.chunk_pre = chunk_pre;
+        w->plan.chunk_post = chunk_post;
+        w->plan.chunk_ctx = s;
+        return PS_OK;
     }
+    memcpy(c->x0, W_X(w), count * sizeof(ps_vec3));
+    memcpy(c->v0, W_V(w), count * sizeof(ps_vec3));
+    (void)decide_rows(c, 0, count);
     return PS_OK;
+}
+
+/* The folded linear forces as a force on one row: m g [unpinned] + b - c v, with the
+ * arithmetic of ps_world_compute_forces (which adds it to the force column), so that a
+ * force set here to exactly -X there comes out as exactly zero. */
+static inline ps_vec3 lin_force(const ps_linear *L, ps_real m, ps_real k, const ps_vec3 *v) {
+    const ps_real mg = k != 0 ? m : 0;
+    ps_vec3 f;
+    f.x = mg * L->accel.x + L->force.x - L->damping * v->x;
+    f.y = mg * L->accel.y + L->force.y - L->damping * v->y;
+    f.z = mg * L->accel.z + L->force.z - L->damping * v->z;
+    return f;
 }
 
 ps_status ps__collide_apply(ps_system *s, const ps_eval *e) {
     ps_world *w = e->world;
     if (s != leader(w)) return PS_OK;
     const ps__coll *c = (const ps__coll *)s->state;
-    const uint8_t *touch = (const uint8_t *)ps_world_column(w, c->col_touch) + e->row0;
+    uint8_t *touch = (uint8_t *)ps_world_column(w, c->col_touch) + e->row0;
     const ps__contact *rec = (const ps__contact *)ps_world_column(w, c->col_rec) + e->row0;
-    for (size_t i = 0; i < e->n; i++)
-        if (touch[i]) contact_force(w, touch[i], &rec[i], &e->x[i], &e->f[i]);
+    const ps_linear *L = &w->plan.lin;
+    const int fold = L->accel.x != 0 || L->accel.y != 0 || L->accel.z != 0 ||
+                     L->force.x != 0 || L->force.y != 0 || L->force.z != 0 || L->damping != 0;
+    for (size_t i = 0; i < e->n; i++) {
+        if (!(touch[i] & TOUCH_COUNT)) continue;
+        int held;
+        if (fold) {
+            /* on the total force, and back: F' = T' - X */
+            const ps_vec3 X = lin_force(L, e->mass[i], e->inv_mass[i], &e->v[i]);
+            ps_vec3 T = {e->f[i].x + X.x, e->f[i].y + X.y, e->f[i].z + X.z};
+            held = contact_force(w, touch[i], &rec[i], &e->x[i], &T);
+            e->f[i].x = T.x - X.x;
+            e->f[i].y = T.y - X.y;
+            e->f[i].z = T.z - X.z;
+        } else {
+            held = contact_force(w, touch[i], &rec[i], &e->x[i], &e->f[i]);
+        }
+        if (!held) touch[i] &= (uint8_t)~TOUCH_HELD;
+    }
     return PS_OK;
 }
 
 /* ---- paths and bisection ---------------------------------------------------------- */
+
+/* Re-running row `row` alone: when the colliders are the only force systems and the row
+ * touches nothing, the contact force adds nothing to it and the integrator may take its
+ * folded-only path (bit for bit the same). */
+static int lin_only(const cctx *c, size_t row) {
+    return c->only_colliders && !(c->touch[row] & TOUCH_COUNT);
+}
 
 /* The state at fraction tau of the piece. */
 static ps_status path(const cctx *c, size_t row, const seg *g, ps_real tau, ps_vec3 *x,
@@ -279,7 +656,7 @@ static ps_status path(const cctx *c, size_t row, const seg *g, ps_real tau, ps_v
     if (c->exact) {
         *x = g->xs;
         *v = g->vs;
-        return ps__integrate_rows(c->w, row, 1, x, v, g->ts, dt);
+        return ps__integrate_rows(c->w, row, 1, x, v, g->ts, dt, lin_only(c, row));
     }
     if (g->hermite) {
         /* cubic Hermite on [0, 1] through (xs, vs dt) and (xe, ve dt) */
@@ -348,6 +725,13 @@ static ps_status bisect(const cctx *c, size_t row, const seg *g, const ps__coll 
 /* Outside of a sphere or box: does the straight segment a -> b pass through it? *tm is
  * a fraction of the segment inside it. */
 static int segment_hits(const ps__coll *cl, const ps_vec3 *a, const ps_vec3 *b, ps_real *tm) {
+#ifdef PS_COLLIDE_PLANES_ONLY
+    (void)cl; /* planes have no outside to pass through (tunnel is 0) */
+    (void)a;
+    (void)b;
+    (void)tm;
+    return 0;
+#else
     ps_vec3 D = {b->x - a->x, b->y - a->y, b->z - a->z};
     ps_real dd = ps__dot(&D, &D);
     if (!(dd > 0)) return 0;
@@ -380,6 +764,7 @@ static int segment_hits(const ps__coll *cl, const ps_vec3 *a, const ps_vec3 *b, 
     }
     *tm = (tin + tout) / 2;
     return *tm > 0 && *tm < 1;
+#endif
 }
 
 /* The earliest event on the piece, if any. */
@@ -470,15 +855,16 @@ static void hold_contacts(const cctx *c, unsigned tb, const ps__contact *rec, ps
     if ((tb & TOUCH_STATIC) && ps__dot(v, v) <= c->vtol * c->vtol) vzero(v);
 }
 
-/* The whole sub-step of one particle: events in the order of time, then the end state. */
-static ps_status resolve(cctx *c, size_t r, ps_real t) {
+/* The whole sub-step of one particle from s_n = (*x0, *v0): events in the order of time,
+ * then the end state. */
+static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const ps_vec3 *v0) {
     ps_world *w = c->w;
     const uint32_t groups = W_GROUPS(w)[r];
     ps__contact *rec = &c->rec[r];
-    unsigned tb = c->touch[r];
+    unsigned tb = c->touch[r] & (TOUCH_COUNT | TOUCH_STATIC);
     seg g;
-    g.xs = c->x0[r];
-    g.vs = c->v0[r];
+    g.xs = *x0;
+    g.vs = *v0;
     g.xe = W_X(w)[r];
     g.ve = W_V(w)[r];
     vzero(&g.a);
@@ -531,8 +917,14 @@ static ps_status resolve(cctx *c, size_t r, ps_real t) {
         g.xe = xc;
         g.ve = vc;
         if (c->exact) {
-            st = ps__integrate_rows(w, r, 1, &g.xe, &g.ve, g.ts, g.dt);
+            st = ps__integrate_rows(w, r, 1, &g.xe, &g.ve, g.ts, g.dt, lin_only(c, r));
             if (st != PS_OK) return st;
+            /* held at rest all along (static, no force): exactly where it was, as with a
+             * zero force (the folded forces leave a rounding residue: see the top) */
+            if ((c->touch[r] & TOUCH_HELD) && vc.x == 0 && vc.y == 0 && vc.z == 0) {
+                g.xe = xc;
+                g.ve = vc;
+            }
         } else {
             /* hold the mean acceleration, less what pushes into the surfaces now touched */
             g.hermite = 0;
@@ -563,48 +955,91 @@ static ps_status resolve(cctx *c, size_t r, ps_real t) {
 
 /* Does the particle need the event loop? It touches something and moved, or ends
  * behind a surface, or its segment passes through the outside of a sphere or box. A
- * particle held at rest (static, the contact force exactly zero: x and v unchanged)
- * needs it only if it is behind a surface it does not touch (a collider moved onto it). */
-static int needs_resolve(const cctx *c, size_t r, uint32_t groups) {
+ * particle held at rest (static, x and v unchanged) needs it only if it is behind a
+ * surface it does not touch (a collider moved onto it), which the decision saw. A
+ * particle that touches nothing and needs nothing: *far = 1 if it ends farther than the
+ * touching distance from every surface (of any group), else 0; otherwise *far = -1. */
+static int needs_resolve(const cctx *c, size_t r, uint32_t groups, const ps_vec3 *x0, int *far) {
     const ps_vec3 *x = &W_X(c->w)[r];
-    const unsigned tb = c->touch[r];
+    const unsigned tb = c->touch[r] & (TOUCH_COUNT | TOUCH_STATIC);
+    *far = -1;
     if (tb) {
-        const ps_vec3 *v = &W_V(c->w)[r], *x0 = &c->x0[r];
+        const ps_vec3 *v = &W_V(c->w)[r];
         if (!((tb & TOUCH_STATIC) && v->x == 0 && v->y == 0 && v->z == 0 && x->x == x0->x &&
               x->y == x0->y && x->z == x0->z))
             return 1;
+        /* at rest where it was decided: whether a surface it does not touch is behind it
+         * was seen then (and its straight path has length zero) */
+        return (c->touch[r] & TOUCH_BEHIND) != 0;
     }
+    int f = 1;
     for (size_t i = 0; i < c->n; i++) {
-        if (!(groups & c->sys[i]->group)) continue;
         const ps__coll *cl = c->cl[i];
-        if (!tb) {
-            if (ps__coll_dmin(cl, x) < 0) return 1;
-        } else {
-            unsigned slot = slot_of(c->w, c->sys[i]);
-            for (int k = 0; k < cl->nsurf; k++)
-                if (!touching(tb, &c->rec[r], slot, cl->nsurf > 1 ? k : -1) &&
-                    ps__coll_d(cl, k, x) < 0)
-                    return 1;
-        }
+        const ps_real d = ps__coll_dmin(cl, x);
+        f &= d > c->tol;
+        if (!(groups & c->sys[i]->group)) continue;
+        if (d < 0) return 1;
         ps_real tm;
-        if (cl->tunnel && segment_hits(cl, &c->x0[r], x, &tm)) return 1;
+        if (cl->tunnel && segment_hits(cl, x0, x, &tm)) return 1;
     }
+    *far = f;
     return 0;
 }
 
-ps_status ps__collide_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
-    if (s != leader(w)) return PS_OK;
-    cctx c;
-    gather(&c, w, h);
+/* The end of the sub-step for rows [r0, r0 + n), whose s_n is (sx[i], sv[i]) for row
+ * r0 + i. */
+static ps_status resolve_rows(cctx *c, size_t r0, size_t n, const ps_vec3 *sx,
+                              const ps_vec3 *sv) {
+    ps_world *w = c->w;
+    ps_vec3 *x = W_X(w), *v = W_V(w);
     const ps_real *im = W_IM(w);
     const uint32_t *g = W_GROUPS(w);
-    for (size_t r = 0; r < w->count; r++) {
-        if (im[r] == 0 || !(g[r] & c.any_group)) continue;
-        if (!needs_resolve(&c, r, g[r])) continue;
-        ps_status st = resolve(&c, r, t);
-        if (st != PS_OK) return st;
+    for (size_t i = 0; i < n; i++) {
+        const size_t r = r0 + i;
+        int far = -1;
+        if (im[r] != 0 && (g[r] & c->any_group)) {
+            /* held at rest by every force evaluation from v = 0: exactly at s_n (the
+             * integrator with a zero force), not the rounding residue of the folded forces */
+            if ((c->touch[r] & TOUCH_HELD) && sv[i].x == 0 && sv[i].y == 0 && sv[i].z == 0) {
+                x[r] = sx[i];
+                v[r] = sv[i];
+            }
+            if (needs_resolve(c, r, g[r], &sx[i], &far)) {
+                ps_status st = resolve(c, r, c->t, &sx[i], &sv[i]);
+                if (st != PS_OK) return st;
+            }
+        }
+#ifndef PS_NO_FAST_PATHS
+        if (c->fused && !(c->touch[r] & TOUCH_COUNT)) {
+            /* the next sub-step decides the contact state of this row only if it may
+             * touch something: mark it if it is far from every surface (any group) */
+            if (far < 0) {
+                far = 1;
+                for (size_t k = 0; k < c->n && far; k++) far = ps__coll_dmin(c->cl[k], &x[r]) > c->tol;
+            }
+            c->touch[r] = far ? (uint8_t)TOUCH_FAR : 0;
+        }
+#else
+        (void)far;
+#endif
     }
     return PS_OK;
+}
+
+ps_status ps__collide_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
+    (void)t;
+    (void)h;
+    if (s != leader(w)) return PS_OK;
+    ps__coll *lc = (ps__coll *)s->state;
+    cctx *c = &lc->cx;
+    if (c->fused) { /* done in the step's chunk loop, which marked the rows */
+#ifndef PS_NO_FAST_PATHS
+        far_marks_set(lc, c);
+#endif
+        return PS_OK;
+    }
+    if (w->count == 0) return PS_OK;
+    return resolve_rows(c, 0, w->count, c->x0, c->v0);
 }
 
 #else

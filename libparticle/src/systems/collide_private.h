@@ -8,6 +8,31 @@
 
 enum { COLL_PLANE = 0, COLL_SPHERE = 1, COLL_BOX = 2 };
 
+#define PS__COLL_LIST 32 /* colliders of one world (collide.c's MAX_COLLIDERS) */
+
+struct ps__coll;
+
+/* What the leader (collide_contact.c) gathers for a sub-step: the enabled colliders in
+ * run order, the shared columns, the tolerances, and where s_n of the rows at hand is. */
+typedef struct ps__cctx {
+    ps_world *w;
+    size_t n;
+    ps_system *sys[PS__COLL_LIST];
+    struct ps__coll *cl[PS__COLL_LIST];
+    uint32_t any_group;   /* union of the colliders' groups */
+    ps_vec3 *x0, *v0;     /* the "collide.x0/v0" columns */
+    uint8_t *touch;
+    struct ps__contact *rec;
+    ps_real t, h, tol, vtol;
+    int exact;            /* re-run paths with the integrator (local plan) */
+    int only_colliders;   /* the plan's force systems are colliders alone */
+    int fused;            /* this sub-step's work runs in the step's chunk loop */
+    const ps_vec3 *sx, *sv; /* fused: s_n of the current chunk (row row0 at index 0) */
+    size_t row0;
+    int chunk_touch;      /* fused: some row of the current chunk touches something */
+    int far_ok;           /* fused: the TOUCH_FAR marks of the last sub-step hold */
+} ps__cctx;
+
 /* The derived geometry and bookkeeping of one collider (its system's state). The def
  * stays as the user gave it in the params; what is derived from it (the unit normal)
  * lives here, recomputed from the params by create and on_params, so that a snapshot,
@@ -27,12 +52,29 @@ typedef struct ps__coll {
     uint64_t impacts, touching, iterations, dropped;
     ps_impact *log;
     size_t log_cap, log_n;
+    ps__cctx cx;         /* the leader's view of the current sub-step */
+    /* The TOUCH_FAR marks (collide_contact.c): what they were computed against. The
+     * leader: its sub-step count in the current step, and the sub-step (world step
+     * count, sub-step) after which it last marked the rows, with the colliders then
+     * (system seq numbers); every collider: its geometry then. */
+    int sub;
+    int far_set, far_sub;
+    uint64_t far_steps;
+    size_t far_n;
+    uint32_t far_seq[PS__COLL_LIST];
+    int far_kind, far_inside;
+    ps_real far_geo[13];
 } ps__coll;
 
 /* Per particle, decided at the start of every sub-step ("collide.contact"; valid where
  * "collide.touch" is non-zero: touch = number of contacts | TOUCH_STATIC). */
 #define TOUCH_COUNT 3u
 #define TOUCH_STATIC 4u
+#define TOUCH_HELD 8u /* static, and every force evaluation so far held it (no force) */
+#define TOUCH_FAR 16u /* alone: no contact, and farther than PS_COLLIDE_TOL from every
+                         surface at the end of the last sub-step (fused steps only) */
+#define TOUCH_BEHIND 32u /* with contacts: at the decision, some surface it does not touch
+                            was behind it (or not every surface was examined) */
 typedef struct ps__contact {
     ps_vec3 dir;                             /* sliding: unit tangential direction */
     uint8_t slot[PS_COLLIDE_MAX_CONTACTS];   /* the collider's system slot */
@@ -41,7 +83,11 @@ typedef struct ps__contact {
 } ps__contact;
 
 static inline int ps__is_collider_class(const ps_system_class *c) {
+#ifdef PS_COLLIDE_PLANES_ONLY
+    return c == &ps_plane_class; /* no sphere or box system can be made */
+#else
     return c == &ps_plane_class || c == &ps_sphere_class || c == &ps_box_class;
+#endif
 }
 
 /* Signed distance of x to surface k of c (>= 0 on the allowed side) and the unit normal
@@ -53,6 +99,9 @@ ps_real ps__coll_d(const ps__coll *c, int k, const ps_vec3 *x);
 
 /* The smallest distance over the surfaces of c (box inside: its six faces). */
 static inline ps_real ps__coll_dmin(const ps__coll *c, const ps_vec3 *x) {
+#ifdef PS_COLLIDE_PLANES_ONLY
+    return ps__coll_d(c, 0, x);
+#else
     if (c->kind != COLL_BOX || !c->inside) return ps__coll_d(c, 0, x);
     ps_real d = x->x - c->lo.x, t;
     if ((t = c->hi.x - x->x) < d) d = t;
@@ -61,10 +110,16 @@ static inline ps_real ps__coll_dmin(const ps__coll *c, const ps_vec3 *x) {
     if ((t = x->z - c->lo.z) < d) d = t;
     if ((t = c->hi.z - x->z) < d) d = t;
     return d;
+#endif
 }
 /* Unit normal of a contact on face `face` of c at x (sphere: at x). */
 void ps__coll_sphere_normal(const ps__coll *c, const ps_vec3 *x, ps_vec3 *nrm);
 static inline void ps__coll_normal(const ps__coll *c, int face, const ps_vec3 *x, ps_vec3 *nrm) {
+#ifdef PS_COLLIDE_PLANES_ONLY
+    (void)face;
+    (void)x;
+    *nrm = c->n;
+#else
     if (c->kind == COLL_PLANE) {
         *nrm = c->n;
     } else if (c->kind == COLL_SPHERE) {
@@ -76,6 +131,7 @@ static inline void ps__coll_normal(const ps__coll *c, int face, const ps_vec3 *x
         nrm->y = face / 2 == 1 ? s : 0;
         nrm->z = face / 2 == 2 ? s : 0;
     }
+#endif
 }
 
 /* collide_contact.c: the three hooks every collider class shares. */

@@ -211,6 +211,7 @@ static ps_status run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
     return PS_OK;
 }
 
+#ifndef PS_NO_SNAPSHOT
 static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     (void)w;
     const emitter_state *st = (const emitter_state *)ps_system_state(s);
@@ -240,6 +241,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     st->dropped = dropped;
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 const ps_system_class ps_emitter_class = {
     .name = "emitter",
@@ -250,8 +252,10 @@ const ps_system_class ps_emitter_class = {
     .create = create,
     .destroy = destroy,
     .run = run,
+#ifndef PS_NO_SNAPSHOT
     .save = save,
     .load = load,
+#endif
 };
 
 ps_status ps_add_emitter(ps_world *w, const ps_emitter_def *def, ps_system **out) {

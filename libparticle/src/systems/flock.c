@@ -228,6 +228,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
 
 /* The parameters are the whole state: the grid is rebuilt at every evaluation. The
  * hook writes a version word so that a later format can tell itself apart. */
+#ifndef PS_NO_SNAPSHOT
 static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     (void)s;
     (void)w;
@@ -243,6 +244,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     }
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 const ps_system_class ps_flock_class = {
     .name = "flock",
@@ -254,8 +256,10 @@ const ps_system_class ps_flock_class = {
     .destroy = destroy,
     .apply = apply,
     .on_params = on_params,
+#ifndef PS_NO_SNAPSHOT
     .save = save,
     .load = load,
+#endif
 };
 
 ps_status ps_add_flock(ps_world *w, const ps_flock_def *def, ps_system **out) {

@@ -722,7 +722,6 @@ static void world_eval(ps_system *s, ps_eval *e) {
     e->f = W_F(w);
     e->mass = W_M(w);
     e->inv_mass = W_IM(w);
-    e->flags = W_FLAGS(w);
     e->groups = W_GROUPS(w);
     e->weight = ps_system_weight(s);
     e->group = ps_system_group(s);
@@ -804,6 +803,7 @@ ps_status ps_fluid_max_dt(ps_system *s, ps_fluid_dt *out) {
 
 /* The parameters are the whole state (grid and scratch are rebuilt at every evaluation).
  * The hook writes a version word so that a later format can tell itself apart. */
+#ifndef PS_NO_SNAPSHOT
 static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     (void)s;
     (void)w;
@@ -819,6 +819,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     }
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 const ps_system_class ps_fluid_class = {
     .name = "fluid",
@@ -829,8 +830,10 @@ const ps_system_class ps_fluid_class = {
     .create = create,
     .destroy = destroy,
     .apply = apply,
+#ifndef PS_NO_SNAPSHOT
     .save = save,
     .load = load,
+#endif
 };
 
 ps_status ps_add_fluid(ps_world *w, const ps_fluid_def *def, ps_system **out) {

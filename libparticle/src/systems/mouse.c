@@ -112,6 +112,7 @@ static void on_despawn(ps_system *s, ps_world *w, ps_id id, size_t row) {
     else if (st->row == w->count - 1) st->row = row; /* the last row fills the hole */
 }
 
+#ifndef PS_NO_SNAPSHOT
 static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     mouse_state *st = (mouse_state *)ps_system_state(s);
     size_t r;
@@ -146,11 +147,12 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     st->row = row;
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 const ps_system_class ps_mouse_class = {
     .name = "mouse",
     .phase = PS_PHASE_FORCE,
-    .flags = 0,
+    .flags = PS_SYSTEM_LOCAL, /* its one particle's force depends on that particle alone */
     .params_size = sizeof(ps_mouse_def),
     .validate = validate,
     .create = create,
@@ -158,8 +160,10 @@ const ps_system_class ps_mouse_class = {
     .apply = apply,
     .energy = energy,
     .on_despawn = on_despawn,
+#ifndef PS_NO_SNAPSHOT
     .save = save,
     .load = load,
+#endif
 };
 
 ps_status ps_add_mouse(ps_world *w, const ps_mouse_def *def, ps_system **out) {

@@ -292,6 +292,7 @@ static void on_despawn(ps_system *s, ps_world *w, ps_id id, size_t row) {
     st->dirty = LOGGED;
 }
 
+#ifndef PS_NO_SNAPSHOT
 static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     spring_state *st = (spring_state *)ps_system_state(s);
     sync(st, w);
@@ -307,9 +308,11 @@ static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     }
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 static int param_ok(ps_real v) { return PS_ISFINITE(v) && v >= 0; }
 
+#ifndef PS_NO_SNAPSHOT
 static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     spring_state *st = (spring_state *)ps_system_state(s);
     uint32_t version = ps_read_u32(in);
@@ -358,6 +361,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     st->nlog = 0;
     return PS_OK;
 }
+#endif /* PS_NO_SNAPSHOT */
 
 const ps_system_class ps_spring_class = {
     .name = "spring",
@@ -371,8 +375,10 @@ const ps_system_class ps_spring_class = {
     .energy = energy,
     .on_despawn = on_despawn,
     .on_params = on_params,
+#ifndef PS_NO_SNAPSHOT
     .save = save,
     .load = load,
+#endif
 };
 
 ps_status ps_add_springs(ps_world *w, const ps_spring_def *def, ps_system **out) {

@@ -4,7 +4,9 @@
  * springs first, then spawns and connects, so that a failure leaves nothing behind. */
 #include "../core/internal.h"
 
-#ifndef PS_NO_SPRING
+/* -DPS_NO_SPRING_BUILDERS (firmware builds, spring.h): the spring force without its
+ * builders: none of this is compiled. */
+#if !defined(PS_NO_SPRING) && !defined(PS_NO_SPRING_BUILDERS)
 
 static int finite_nonneg(ps_real v) { return PS_ISFINITE(v) && v >= 0; }
 
