@@ -185,8 +185,8 @@ clean:
 # ps_cloth), PS_COLLIDE_PLANES_ONLY (collide.h: no spheres, no boxes).
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
 # + gravity, drag, wind, springs, planes: the goal configuration, MCU_GOAL_PLUGINS with
-# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24388: met, 188 to
-# spare (core 10758, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
+# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24316: met, 260 to
+# spare (core 10686, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
 # drag 224; the neighbour grid, src/spatial, is not part of it: none of these plugins
 # uses it). make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
 MCU_TEXT_BUDGET ?= 64706

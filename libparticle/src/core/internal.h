@@ -88,6 +88,7 @@ typedef struct ps_block {
     ps_vec3 *s[PS_MAX_SCRATCH];  /* integrator scratch, n each */
     int full;
     int sub, nsub;               /* this sub-step's index in the frame step, and their number */
+    int lin_only;                /* no force system adds anything to these rows (see below) */
 } ps_block;
 
 typedef struct ps_integrator_class {
@@ -222,6 +223,14 @@ ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_
  * colliders' contact force), so plan() keeps folding them with it present. A late force
  * without it reads the accumulated force: then nothing is folded. */
 #define PS__SYSTEM_SEES_FOLDED 0x100u
+
+/* The block's accelerations come from the folded linear forces alone: the plan has no
+ * other force system, or the caller knows that none adds anything to these rows
+ * (ps_block.lin_only: a collider's quiet chunk). ps__block_accel then skips the force
+ * pass, and the integrators take their one-pass loop. */
+static inline int ps__lin_only(const ps_block *b) {
+    return b->lin_only || b->w->plan.nforce == 0;
+}
 
 /* PS_NO_FAST_PATHS (a code-size switch for firmware, docs/mcu.md): the integrators
  * leave out their one-pass loops for a plan of folded linear forces only (below) and

@@ -94,7 +94,7 @@ ps_status ps__block_accel(const ps_block *b, ps_real t, const ps_vec3 *x, const 
     const ps_real *im = W_IM(b->w) + b->row0;
     const size_t n = b->n;
     const ps_linear L = p->lin;
-    if (p->nforce == 0) {
+    if (ps__lin_only(b)) {
         for (size_t i = 0; i < n; i++) a[i] = ps__lin_accel(&L, im[i], &v[i]);
         return PS_OK;
     }
@@ -144,18 +144,6 @@ static size_t first_nonfinite_rows(const ps_vec3 *x, const ps_vec3 *v, size_t n)
     return (size_t)-1;
 }
 
-/* The integrator over one block. lin_only: no force system adds anything to these rows
- * (the caller knows), so plan.nforce reads 0 meanwhile and the integrator takes its
- * folded-only path, which is the same arithmetic as its general path with a zero force. */
-static ps_status step_block(ps_world *w, const ps_block *b, ps_real t, ps_real h, int lin_only) {
-    if (!lin_only || w->plan.nforce == 0) return w->integ->step(b, t, h);
-    const size_t nforce = w->plan.nforce;
-    w->plan.nforce = 0;
-    ps_status st = w->integ->step(b, t, h);
-    w->plan.nforce = nforce;
-    return st;
-}
-
 /* Integrate every row over one sub-step; back up each chunk first if asked (*backed: the
  * rows [0, *backed) that have a backup; the rows after it were not touched). With
  * `bad` (guard, last sub-step, nothing runs after the integrator), each chunk is checked
@@ -184,12 +172,12 @@ static ps_status integrate(ps_world *w, ps_real t, ps_real h, int backup, int su
                 *backed = r0 + n;
             }
             /* a plugin's work on the chunk while it is in cache (the colliders) */
-            int lin_only = 0;
+            b.lin_only = 0;
             ps_status st = PS_OK;
             if (w->plan.chunk_pre)
                 st = w->plan.chunk_pre(w->plan.chunk_ctx, r0, n, backup ? w->scr.bx + r0 : NULL,
-                                       backup ? w->scr.bv + r0 : NULL, &lin_only);
-            if (st == PS_OK) st = step_block(w, &b, t, h, lin_only);
+                                       backup ? w->scr.bv + r0 : NULL, &b.lin_only);
+            if (st == PS_OK) st = w->integ->step(&b, t, h);
             if (st == PS_OK && w->plan.chunk_post)
                 st = w->plan.chunk_post(w->plan.chunk_ctx, r0, n);
             if (st != PS_OK) return st;
@@ -236,7 +224,8 @@ ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_
     for (int k = 0; k < PS_MAX_SCRATCH; k++) b.s[k] = cs + (size_t)(k + 1) * PS_CHUNK;
     b.sub = 0;
     b.nsub = 1;
-    return step_block(w, &b, t, h, lin_only);
+    b.lin_only = lin_only;
+    return w->integ->step(&b, t, h);
 }
 
 

@@ -4,7 +4,7 @@
 
 static ps_status step(const ps_block *b, ps_real t, ps_real h) {
 #ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
-    if (b->w->plan.nforce == 0) {
+    if (ps__lin_only(b)) {
         /* folded forces only: one pass, the same arithmetic as below */
         const ps_linear L = b->w->plan.lin;
         const ps_real *im = ps_world_inv_masses(b->w) + b->row0;

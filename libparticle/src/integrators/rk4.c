@@ -9,7 +9,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
     const size_t n = b->n;
     const ps_real hh = h / 2;
 #ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
-    if (b->w->plan.nforce == 0) {
+    if (ps__lin_only(b)) {
         /* folded forces only (a depends on v alone): one pass per row with the stages in
          * registers, the same arithmetic as the general path below */
         const ps_linear L = b->w->plan.lin;

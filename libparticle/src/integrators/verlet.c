@@ -13,7 +13,7 @@ static ps_status step(const ps_block *b, ps_real t, ps_real h) {
     ps_vec3 *x = b->x, *v = b->v, *a = b->a, *vh = b->s[0];
     const ps_real hh = h / 2;
 #ifndef PS_NO_FAST_PATHS /* (internal.h: the general path below gives the same bits) */
-    if (b->w->plan.nforce == 0) {
+    if (ps__lin_only(b)) {
         /* folded forces only: one pass, the same arithmetic as below */
         const ps_linear L = b->w->plan.lin;
         const ps_real *im = ps_world_inv_masses(b->w) + b->row0;
