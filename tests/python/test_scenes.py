@@ -2,8 +2,8 @@
 
 References (issue 10's acceptance; docs/scenes.md is the format):
 - every bundled scene runs by name with a small step count and its last frame shows
-  particles: pixels whose palette index is a particle colour (1..216 in
-  render.PALETTE), not background, spring or collider lines -- a blank frame fails;
+  particles: pixels whose palette index is a particle colour (1..PARTICLE_LAST in
+  render.PALETTE), not background, lines or the colour bar -- a blank frame fails;
 - bad scene files give one clear line on stderr naming the file, the line and the key
   path, a non-zero exit status and no traceback (checked in a fresh interpreter);
 - round trip: a scene built in Python, written as TOML and read back, is equal and
@@ -43,7 +43,7 @@ def particle_pixels(path):
         im.seek(im.n_frames - 1)
         a = np.asarray(im)
         frames = im.n_frames
-    return int(((a >= 1) & (a <= 216)).sum()), frames
+    return int(((a >= 1) & (a <= render.PARTICLE_LAST)).sum()), frames
 
 
 def cli(*args, timeout=120):

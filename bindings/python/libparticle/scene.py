@@ -527,7 +527,7 @@ OUTPUT_KEYS = {
     "color": Key(string(("speed", "group")), None, '"speed" (default) or "group"'),
     "vmax": Key(num(0, None, lo_open=True), None, "speed of the brightest colour (default: "
                 "the 99th percentile)"),
-    "radius": Key(integer(1, 20), None, "particle radius in pixels (default 2)"),
+    "radius": Key(integer(1, 20), None, "particle radius in pixels (default: from the spacing)"),
     "springs": Key(boolean, None, "draw springs (default true)"),
     "colliders": Key(boolean, None, "draw colliders (default true)"),
     "states": Key(_path, None, "states of every particle every states_every steps: .npz or .csv"),
@@ -1336,7 +1336,7 @@ class Simulation:
         files = {}
         if rec is not None:
             fps = o.get("fps", max(1, min(50, int(round(1.0 / (self.dt * every))))))
-            images = rec.images(size, o.get("bounds"), o.get("vmax"), o.get("radius", 2))
+            images = rec.images(size, o.get("bounds"), o.get("vmax"), o.get("radius"))
             if gif:
                 files["gif"] = render.save_gif(images, gif, fps)
             if png:
