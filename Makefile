@@ -2,8 +2,10 @@
 #
 #   make            libparticle.a (position-independent) and libparticle.so
 #   make test       C tests + pytest suite (sets up .venv and missing packages first)
+#   make test-ensemble  the Dask and Ray ensemble tests (installs those extras first)
 #   make demo       runs the default scene, writes a GIF, prints a summary
 #   make bench      benchmark programs; results go to docs/benchmarks.md by hand
+#   make bench-ensemble  ensemble wall time on serial/process/dask/ray (docs/ensembles.md)
 #   make python     the cffi extension, built in place in bindings/python/libparticle
 #   make deps       the .venv and the Debian packages the above need
 #   make mcu        the Cortex-M4F build and its checks; make mcu-test runs it on QEMU (MCU section)
@@ -126,8 +128,21 @@ $(PYEXT_STAMP): $(LIB_A) $(VENV)/.ok $(wildcard bindings/python/*.py bindings/py
 	@touch $@
 
 PYTEST_ENV := PYTHONPATH=$(ROOT)/bindings/python LP_PRECISION=$(PRECISION) LP_GSL=$(USE_GSL)
+# the Dask and Ray ensemble tests need the extras: make test-ensemble (CI runs it)
+ENSEMBLE_CLUSTER_TESTS := tests/python/test_ensemble_cluster.py
 test-python: $(PYEXT_STAMP)
-	$(PYTEST_ENV) $(PY) -m pytest -q tests/python
+	$(PYTEST_ENV) $(PY) -m pytest -q tests/python --ignore=$(ENSEMBLE_CLUSTER_TESTS)
+
+# ensembles on Dask (a LocalCluster) and Ray (local): installs the optional extras
+# dask[distributed] and ray into the .venv (requirements-ensemble.txt), then runs their
+# tests; a missing extra fails them (LP_REQUIRE_EXTRAS=1) instead of skipping
+.PHONY: deps-ensemble test-ensemble
+deps-ensemble: $(VENV)/.ok-ensemble
+$(VENV)/.ok-ensemble: bindings/python/requirements-ensemble.txt $(VENV)/.ok
+	$(PY) -m pip install -q --disable-pip-version-check -r bindings/python/requirements-ensemble.txt
+	@touch $@
+test-ensemble: $(PYEXT_STAMP) $(VENV)/.ok-ensemble
+	$(PYTEST_ENV) LP_REQUIRE_EXTRAS=1 RAY_USAGE_STATS_ENABLED=0 $(PY) -m pytest -q $(ENSEMBLE_CLUSTER_TESTS)
 
 test: venv lib test-c test-python
 
@@ -151,6 +166,11 @@ $(BUILD_ROOT)/bench/%: tools/bench/%.c $(HDR) $(SRC) | bench-lib
 bench: $(BENCH_BIN) $(PYEXT_STAMP)
 	@for b in $(BENCH_BIN); do echo "== $$b"; $$b || exit 1; done
 	$(if $(wildcard tools/bench/bench_python.py),$(PYTEST_ENV) $(PY) tools/bench/bench_python.py)
+
+# ensembles: the same members on serial, process, dask and ray (installs the extras)
+.PHONY: bench-ensemble
+bench-ensemble: $(PYEXT_STAMP) $(VENV)/.ok-ensemble
+	$(PYTEST_ENV) RAY_USAGE_STATS_ENABLED=0 $(PY) tools/bench/bench_ensemble.py
 
 clean:
 	rm -rf build bindings/python/libparticle/_libparticle* bindings/python/libparticle/.built-*

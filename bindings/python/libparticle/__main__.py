@@ -7,6 +7,9 @@
   demo [--out PATH] [--steps N]
                                the default scene (the kitchen sink)
   gallery [DIR]                every bundled scene as small GIFs/PNGs (docs/img)
+  sweep SCENE --set KEY=V1,V2 --seeds N --executor process|serial|dask|ray --out DIR
+                               an ensemble: member files, manifest, summary, plot
+                               (docs/ensembles.md)
 
 (--help after a command lists its options.) A command is two functions, one that fills
 its argparse sub-parser and one that runs it (returns the exit status), registered with
@@ -199,9 +202,170 @@ def _gallery_run(args):
     return status
 
 
+# ---- sweep: ensembles (docs/ensembles.md) --------------------------------------------
+
+class _Usage(Exception):
+    """A bad command-line argument of sweep (exit status 2)."""
+
+
+def _split_top(text):
+    """Splits at the commas outside brackets and quotes: "1,[2,3],'a,b'" -> 3 items."""
+    out, depth, quote, cur = [], 0, None, ""
+    for ch in text:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    out.append(cur)
+    return [x.strip() for x in out]
+
+
+def _value(text):
+    """A --set value: TOML (1, 0.5, true, "s", [1, 2]) or else the bare string."""
+    import tomllib
+    try:
+        return tomllib.loads("v = " + text)["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _sweep_params(sets):
+    axes = {}
+    for item in sets or ():
+        key, eq, vals = item.partition("=")
+        key = key.strip()
+        if not eq or not key or not vals.strip():
+            raise _Usage("--set takes KEY=V1,V2,..., e.g. plane.restitution=0.2,0.5, got %r"
+                     % item)
+        if key in axes:
+            raise _Usage("--set %s given twice" % key)
+        axes[key] = [_value(v) for v in _split_top(vals)]
+    return axes
+
+
+def _sweep_seeds(text):
+    if text is None:
+        return None
+    try:
+        if "," in text:
+            return [int(v) for v in text.split(",") if v.strip()]
+        n = int(text)
+    except ValueError:
+        raise _Usage("--seeds takes N (seeds 0..N-1) or a list 3,7,11, got %r" % text) from None
+    if n < 1:
+        raise _Usage("--seeds N must be >= 1, got %d" % n)
+    return range(n)
+
+
+def _sweep_args(p):
+    from .ensemble import EXECUTORS, SCALARS
+    p.add_argument("scene", help="a scene file (SCENE.toml) or a bundled scene's name")
+    p.add_argument("--set", action="append", metavar="KEY=V1,V2,...",
+                   help="a swept parameter (repeat for a grid): world.dt, "
+                   "colliders[0].restitution, plane.restitution (every plane), "
+                   "systems[1].kd, fluid.viscosity...")
+    p.add_argument("--seeds", help="N: world seeds 0..N-1; or a list 3,7,11 (default: the "
+                   "scene's seed)")
+    p.add_argument("--steps", type=int, help="steps per member (default: the scene's)")
+    p.add_argument("--dt", type=float, help="step, s (default: the scene's)")
+    p.add_argument("--every", type=int, help="a frame of x and v every N steps (default: the "
+                   "scene's [output] states_every, else 10)")
+    p.add_argument("--executor", default="process", choices=EXECUTORS,
+                   help="where the members run (default: process, this machine's cores)")
+    p.add_argument("--address", help="dask: a running scheduler (tcp://host:8786); ray: a "
+                   "cluster (ray://host:10001 or auto); default: a local one")
+    p.add_argument("--workers", type=int, help="local workers (default: the CPU count)")
+    p.add_argument("--out", help="directory of member files, manifest.json and summary.csv "
+                   "(a rerun skips the members already complete)")
+    p.add_argument("--retries", type=int, default=2, help="runs again a member whose worker "
+                   "died, at most this often (default 2)")
+    p.add_argument("--plot", metavar="SCALAR", help="PNG of a summary column against the swept "
+                   "parameter: %s, kinetic, potential, particles, wall" % ", ".join(SCALARS))
+    p.add_argument("--against", metavar="KEY", help="the parameter of --plot (default: the "
+                   "first swept one)")
+    p.add_argument("--stats", metavar="SCALAR", action="append", help="print the mean and "
+                   "spread of a summary column over the seeds of each parameter set")
+    p.add_argument("--rerun-failed", action="store_true", help="run again the members recorded "
+                   "as failed")
+    p.add_argument("--dry-run", action="store_true", help="list the members and stop")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress bar")
+
+
+def _sweep_run(args):
+    import libparticle as lp
+    from .ensemble import EnsembleError, run
+    from .scene import SceneError
+
+    try:
+        params = _sweep_params(args.set)
+        seeds = _sweep_seeds(args.seeds)
+        if args.out is None and not args.dry_run:
+            raise _Usage("--out DIR is needed (where the member files go), or --dry-run")
+        res = run(args.scene, params=params or None, seeds=seeds, steps=args.steps, dt=args.dt,
+                  every=args.every, executor=args.executor, address=args.address,
+                  workers=args.workers, out=args.out, retries=args.retries,
+                  progress=args.progress and not args.dry_run, plot=args.plot,
+                  against=args.against, dry_run=args.dry_run, rerun_failed=args.rerun_failed)
+    except (_Usage, EnsembleError, SceneError) as e:
+        _error("sweep: %s" % e)
+        return 2
+    except (lp.ParticleError, OSError) as e:
+        _error("sweep: %s" % (str(e).splitlines()[0] if str(e) else type(e).__name__))
+        return 1
+    except KeyboardInterrupt:
+        missing = "see %s" % os.path.join(args.out, "manifest.json") if args.out else ""
+        _error("sweep: interrupted; only complete member files are kept (%s); run the same "
+               "command again to finish" % missing)
+        return 130
+    if args.dry_run:
+        for r in res.rows:
+            p = " ".join("%s=%s" % kv for kv in r["params"].items())
+            print("%s  seed %-6d %s%s" % (r["name"], r["seed"], p,
+                                           "  (complete)" if r["status"] == "complete" else ""))
+        todo = len(res.missing)
+        print("%d members, %d to run, %d steps of %g s each%s" % (
+            len(res.rows), todo, res.rows[0]["steps"], res.rows[0]["dt"],
+            " (--out %s)" % args.out if args.out else ""))
+        return 0
+    done = sum(r["status"] == "done" for r in res.rows)
+    print("sweep %s: %d members on %s: %d done, %d failed; %d run now, %d already complete"
+          % (args.scene, len(res.rows), args.executor, done, len(res.failed), len(res.ran),
+             len(res.skipped)))
+    for r in res.rows:
+        if r["status"] == "failed":
+            print("  failed: %s (seed %d%s): %s" % (r["name"], r["seed"], "".join(
+                ", %s=%s" % kv for kv in r["params"].items()), r["error"]))
+    from .ensemble import stats
+    for scalar in args.stats or ():
+        if res.rows and not any(scalar in r.get("scalars", {}) or scalar in r
+                                for r in res.rows if r["status"] == "done"):
+            _error("sweep: --stats: no column %r in the summary" % scalar)
+            return 2
+        for g in stats(res.rows, scalar):
+            p = ", ".join("%s=%s" % kv for kv in g["params"].items())
+            print("  %s%s: mean %.6g, spread (std) %.3g, min %.6g, max %.6g over %d members"
+                  % (scalar, " (%s)" % p if p else "", g["mean"], g["std"], g["min"], g["max"],
+                     g["n"]))
+    for kind, path in res.files.items():
+        print("  wrote:  %s" % path)
+    return 1 if res.failed else 0
+
+
 register("run", "run a scene file (or a bundled scene by name): GIF, PNG, states, summary",
          _run_args, _run_run)
 register("scenes", "list the bundled scenes", _scenes_args, _scenes_run)
+register("sweep", "run a scene many times (a parameter grid x seeds) on processes, Dask or "
+         "Ray: member files, manifest, summary, plot", _sweep_args, _sweep_run)
 register("demo", "run the default scene (%s) and write an animated GIF and a PNG"
          % DEFAULT_SCENE, _demo_args, _demo_run)
 register("gallery", "render every bundled scene into small GIFs and PNGs (docs/img)",

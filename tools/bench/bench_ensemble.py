@@ -1,0 +1,72 @@
+"""Ensemble wall time: the same members on serial, process, dask and ray (make
+bench-ensemble; results go to docs/benchmarks.md and docs/ensembles.md by hand).
+
+Members: the bundled flock (300 boids) for STEPS steps, chosen so that one member takes
+at least 2 s here; MEMBERS of them (seeds 0..MEMBERS-1). Each executor's wall time is the
+whole lp.ensemble.run call (start-up of its pool or cluster included, files written to a
+temporary directory) and its ratio is against the serial executor's. The first line is
+the hand-written loop in this process (Scene -> build -> step, no files) the serial
+executor is compared with. Executors whose extra is not installed are reported as such.
+
+    python tools/bench/bench_ensemble.py [--members 4] [--steps 900] [--workers 2]
+"""
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+import libparticle as lp
+
+
+def hand_loop(members, steps):
+    t = time.perf_counter()
+    hashes = []
+    for seed in range(members):
+        d = lp.Scene.load("flock").to_dict()
+        d["world"]["seed"] = seed
+        sim = lp.Scene.from_dict(d).build()
+        for _ in range(steps):
+            sim.step()
+        hashes.append("0x%016x" % sim.world.state_hash())
+    return time.perf_counter() - t, hashes
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--members", type=int, default=4)
+    ap.add_argument("--steps", type=int, default=900)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--executors", default="serial,process,dask,ray")
+    a = ap.parse_args()
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    print("ensemble benchmark: %d members of the flock (300 boids) x %d steps, %d workers, "
+          "%d CPUs, load average %.1f" % (a.members, a.steps, a.workers, os.cpu_count(),
+                                          os.getloadavg()[0]))
+    hand, ref = hand_loop(a.members, a.steps)
+    print("%-22s %7.2f s  (%.2f s per member)" % ("hand-written loop", hand, hand / a.members))
+    serial = None
+    for ex in a.executors.split(","):
+        with tempfile.TemporaryDirectory() as out:
+            t = time.perf_counter()
+            try:
+                res = lp.ensemble.run("flock", seeds=a.members, steps=a.steps, executor=ex,
+                                      workers=a.workers, out=out)
+            except lp.ensemble.MissingExtraError as e:
+                print("%-22s not installed: %s" % (ex, e))
+                continue
+            wall = time.perf_counter() - t
+        same = res.hashes == ref
+        if ex == "serial":
+            serial = wall
+        ratio = "" if serial is None else "  %.2fx serial" % (wall / serial)
+        print("%-22s %7.2f s%s  (%.2fx the hand loop)  hashes %s" % (
+            ex if ex == "serial" else "%s, %d workers" % (ex, a.workers), wall, ratio,
+            wall / hand, "equal" if same else "DIFFER"))
+        if not same:
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
