@@ -6,6 +6,8 @@
 #   make demo       runs the default scene, writes a GIF, prints a summary
 #   make bench      benchmark programs; results go to docs/benchmarks.md by hand
 #   make bench-ensemble  ensemble wall time on serial/process/dask/ray (docs/ensembles.md)
+#   make bench-peers  libparticle against PySPH, Mesa, pymunk, numpy/numba/taichi/warp
+#                   (tools/bench/peers; installs them into .venv-peers; not in make test/CI)
 #   make python     the cffi extension, built in place in bindings/python/libparticle
 #   make deps       the .venv and the Debian packages the above need
 #   make mcu        the Cortex-M4F build and its checks; make mcu-test runs it on QEMU (MCU section)
@@ -171,6 +173,17 @@ bench: $(BENCH_BIN) $(PYEXT_STAMP)
 .PHONY: bench-ensemble
 bench-ensemble: $(PYEXT_STAMP) $(VENV)/.ok-ensemble
 	$(PYTEST_ENV) RAY_USAGE_STATS_ENABLED=0 $(PY) tools/bench/bench_ensemble.py
+
+# ---- peer benchmarks (issue 23): libparticle against the libraries users would pick
+# instead, on the same problems in one run. The peers go into their own venv (PEERS_VENV,
+# kept between runs; PySPH builds from source once); never in make test or CI. Writes
+# $(PEERS_OUT)/table.md, a log and a JSON per problem, and the dam-break plot.
+PEERS_VENV ?= $(ROOT)/.venv-peers
+PEERS_OUT ?= $(ROOT)/build/bench-peers
+.PHONY: bench-peers
+bench-peers: $(PYEXT_STAMP)
+	@tools/bench/peers/setup.sh "$(PYTHON_SYS)" "$(PEERS_VENV)"
+	$(PYTEST_ENV) $(PEERS_VENV)/bin/python tools/bench/peers/run_all.py --out $(PEERS_OUT)
 
 clean:
 	rm -rf build bindings/python/libparticle/_libparticle* bindings/python/libparticle/.built-*
