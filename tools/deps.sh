@@ -4,7 +4,7 @@
 # Usage: tools/deps.sh PYTHON VENV_DIR [extra Debian packages...]
 set -eu
 py=${1:-python3}; venv=${2:-.venv}; shift 2 || true
-pkgs="gcc make pkg-config libgsl-dev $*"
+pkgs="gcc make pkg-config libgsl-dev chromium $*"
 missing=""
 if command -v dpkg-query >/dev/null 2>&1; then
   for p in $pkgs; do

@@ -35,3 +35,9 @@ from .colliders import Box, Plane, Sphere, impacts  # noqa: E402,F401
 from .emitter import Emitter, expiry  # noqa: E402,F401
 from .scene import Scene, SceneError, Simulation  # noqa: E402,F401
 from . import ensemble  # noqa: E402,F401
+
+
+def view(world, block=True, open_browser=True, **kw):
+    """Shows a world live in the browser (libparticle.viewer.view; docs/viewer.md)."""
+    from .viewer import view as _view
+    return _view(world, block=block, open_browser=open_browser, **kw)

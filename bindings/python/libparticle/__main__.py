@@ -10,6 +10,8 @@
   sweep SCENE --set KEY=V1,V2 --seeds N --executor process|serial|dask|ray --out DIR
                                an ensemble: member files, manifest, summary, plot
                                (docs/ensembles.md)
+  view SCENE [--port N] [--no-browser]
+                               the scene live in the browser (docs/viewer.md)
 
 (--help after a command lists its options.) A command is two functions, one that fills
 its argparse sub-parser and one that runs it (returns the exit status), registered with
@@ -359,6 +361,30 @@ def _sweep_run(args):
     for kind, path in res.files.items():
         print("  wrote:  %s" % path)
     return 1 if res.failed else 0
+def _view_args(p):
+    p.add_argument("scene", help="a scene file (SCENE.toml) or a bundled scene's name")
+    p.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: any free)")
+    p.add_argument("--speed", type=float, default=1.0, help="simulated seconds per second")
+    p.add_argument("--no-browser", dest="browser", action="store_false",
+                   help="do not open a browser")
+
+
+def _view_run(args):
+    """The live viewer of a scene (libparticle.viewer, docs/viewer.md)."""
+    from .scene import Scene, SceneError
+    from .viewer import view
+    try:
+        sim = Scene.load(args.scene).build()
+        view(sim, open_browser=args.browser, port=args.port, speed=args.speed,
+             title=sim.scene.title or sim.scene.name,
+             rebuild=lambda: Scene.load(args.scene).build())
+    except SceneError as e:
+        _error(str(e))
+        return 2
+    except (ValueError, OSError) as e:
+        _error("view: %s" % e)
+        return 1
+    return 0
 
 
 register("run", "run a scene file (or a bundled scene by name): GIF, PNG, states, summary",
@@ -370,6 +396,8 @@ register("demo", "run the default scene (%s) and write an animated GIF and a PNG
          % DEFAULT_SCENE, _demo_args, _demo_run)
 register("gallery", "render every bundled scene into small GIFs and PNGs (docs/img)",
          _gallery_args, _gallery_run)
+register("view", "show a scene live in the browser (127.0.0.1): play, pause, step, "
+         "sliders, the mouse spring", _view_args, _view_run)
 
 
 def main(argv=None):
