@@ -116,9 +116,10 @@ def test_frames_arrive_and_the_page_holds_the_worlds_positions(browser):
         v.pause()
         v.sync()
         steps = w.steps
-        f = wait(lambda: (lambda f: f if f["steps"] == steps else None)(page_frame(page)),
-                 what="the paused frame")
-        assert f["n"] == len(w) and not f["playing"]
+        # the frame published after the pause (the one before it may have the same steps)
+        f = wait(lambda: (lambda f: f if f["steps"] == steps and not f["playing"] else None)(
+            page_frame(page)), what="the paused frame")
+        assert f["n"] == len(w)
         assert np.array_equal(np.array(f["pos"], np.float32).reshape(-1, 3),
                               np.asarray(w.pos).astype(np.float32))
         assert w.steps == steps and not page.errors
@@ -203,7 +204,8 @@ def test_a_screenshot_shows_particle_colours_where_the_world_has_particles(brows
         page = open_page(browser, v)
         v.pause()
         v.sync()
-        wait(lambda: page_frame(page)["steps"] == w.steps, what="the paused frame")
+        wait(lambda: (lambda f: f["steps"] == w.steps and not f["playing"])(page_frame(page)),
+             what="the paused frame")
         page.evaluate("lpViewer.view.draw()")
         shot = np.asarray(Image.open(io.BytesIO(page.locator("#view").screenshot())).convert("RGB"))
         bg = np.array(render.BACKGROUND)
