@@ -518,3 +518,50 @@ $(BUILD)/tools/soak: tools/soak.c $(LIB_A)
 	$(CC) $(CFLAGS_TEST) $< -o $@ $(LIB_A) $(LDLIBS)
 soak: $(BUILD)/tools/soak
 	$(BUILD)/tools/soak $(SOAK_STEPS)
+
+# ---- WebAssembly (issue 21): the C core in the browser --------------------------------
+#   make wasm       $(WASM_BUILD): the C core (double, no GSL) and web/lp_wasm.c compiled
+#                   with emscripten (Debian's emcc; it runs node, whose modules Debian
+#                   keeps in /usr/share/nodejs), the page (web/index.html, web/wasm.js and
+#                   the viewer's view.js / view.css) and the bundled scenes as snapshots:
+#                   a static directory that can be published as is
+#   make wasm-test  builds it and runs tests/wasm (headless chromium: a bundled scene run
+#                   N steps in the page has the native build's state hash)
+#   make wasm-deps  the Debian packages these need (tools/deps.sh)
+EMCC ?= emcc
+WASM_BUILD := $(BUILD_ROOT)/wasm
+comma := ,
+WASM_EXPORTS := lpw_load lpw_step lpw_frame lpw_grab lpw_move lpw_release lpw_hash_part \
+    lpw_steps lpw_time lpw_count lpw_error lpw_positions lpw_velocities malloc free
+WASM_CFLAGS := $(WARN) $(FPFLAGS) -O2 -Ilibparticle/include -Ilibparticle/src
+WASM_LDFLAGS := -sENVIRONMENT=web -sMODULARIZE=1 -sEXPORT_NAME=createLibparticle \
+    -sALLOW_MEMORY_GROWTH=1 -sEXPORTED_RUNTIME_METHODS=cwrap,UTF8ToString,HEAPU8,HEAPU32,HEAPF64 \
+    -sEXPORTED_FUNCTIONS=$(subst $(mcu_space),$(comma),$(strip $(addprefix _,$(WASM_EXPORTS))))
+WASM_SRC := $(filter-out %/gsl.c,$(SRC_ALL)) web/lp_wasm.c
+WASM_STATIC := bindings/python/libparticle/viewer/static
+WASM_PAGE := $(WASM_BUILD)/index.html $(WASM_BUILD)/wasm.js $(WASM_BUILD)/view.js $(WASM_BUILD)/view.css
+.PHONY: wasm wasm-test wasm-deps
+wasm: $(WASM_BUILD)/libparticle.js $(WASM_PAGE) $(WASM_BUILD)/scenes.json
+	@echo "wasm: $(WASM_BUILD)/index.html (serve the directory over http: python3 -m http.server -d $(WASM_BUILD) -b 127.0.0.1)"
+# emscripten and node (for emcc), chromium (for wasm-test): installed as root, else the
+# apt-get line is printed
+wasm-deps:
+	@tools/deps.sh "$(PYTHON_SYS)" "$(VENV)" emscripten nodejs chromium
+$(WASM_BUILD)/libparticle.js: $(WASM_SRC) $(HDR) | wasm-deps
+	@mkdir -p $(dir $@)
+	NODE_PATH=/usr/share/nodejs $(EMCC) $(WASM_CFLAGS) $(WASM_SRC) $(WASM_LDFLAGS) -o $@
+$(WASM_BUILD)/%: web/%
+	@mkdir -p $(dir $@)
+	cp $< $@
+$(WASM_BUILD)/%: $(WASM_STATIC)/%
+	@mkdir -p $(dir $@)
+	cp $< $@
+# the scenes' snapshots come from the double build of the Python binding (the wasm build
+# is double: a snapshot holds its precision)
+$(WASM_BUILD)/scenes.json: web/build_scenes.py $(wildcard bindings/python/libparticle/scenes/*.toml)
+	$(MAKE) --no-print-directory python PRECISION=double BUILD_ROOT=$(BUILD_ROOT)
+	PYTHONPATH=$(ROOT)/bindings/python $(PY) web/build_scenes.py $(WASM_BUILD)
+wasm-test: wasm
+	$(MAKE) --no-print-directory python PRECISION=double BUILD_ROOT=$(BUILD_ROOT)
+	PYTHONPATH=$(ROOT)/bindings/python:$(ROOT)/tests/python LP_WASM_DIR=$(abspath $(WASM_BUILD)) \
+	    $(PY) -m pytest -q tests/wasm

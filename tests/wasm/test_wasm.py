@@ -1,0 +1,113 @@
+"""The WebAssembly build (make wasm-test; issue 21): the page runs a bundled scene in
+headless chromium with the C core compiled by emscripten, and its state after N steps
+equals the native build's.
+
+Reference: both builds compute in IEEE 754 double with contraction off
+(-ffp-contract=off; wasm has no fused multiply-add unless asked), from the same snapshot,
+so every operation that IEEE specifies exactly (+ - * / sqrt) gives the same bits. Scenes
+whose systems call libm's transcendental functions (the flock's noise: sin and cos)
+may differ in the last bits between glibc and emscripten's musl: for them the state
+must agree to 1e-9 relative instead of bit for bit (measured: the flock and the kitchen
+sink differ in their hash, the other four are bit-identical, the dam break included).
+"""
+import functools
+import http.server
+import os
+import threading
+
+import numpy as np
+import pytest
+
+from libparticle.scene import Scene
+
+WASM_DIR = os.environ.get("LP_WASM_DIR", "build/wasm")
+CHROMIUM = os.environ.get("LP_CHROMIUM", "/usr/bin/chromium")
+_SAN = ("LD_PRELOAD", "ASAN_OPTIONS", "UBSAN_OPTIONS", "LSAN_OPTIONS")
+STEPS = 60
+#: scenes whose systems call transcendental functions (see the module doc)
+TRANSCENDENTAL = {"flock", "kitchen_sink"}
+
+
+@pytest.fixture(scope="module")
+def page():
+    from playwright.sync_api import sync_playwright
+    assert os.path.exists(os.path.join(WASM_DIR, "libparticle.wasm")), "run make wasm first"
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=WASM_DIR)
+    handler.func.extensions_map = dict(handler.func.extensions_map, **{".wasm": "application/wasm"})
+    handler.func.log_message = lambda *a: None
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=httpd.serve_forever, daemon=True).start()
+    saved = {k: os.environ.pop(k) for k in _SAN if k in os.environ}
+    try:
+        pw = sync_playwright().start()
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+    finally:
+        os.environ.update(saved)
+    pg = b.new_page(viewport={"width": 1300, "height": 760})
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto("http://127.0.0.1:%d/#cloth" % httpd.server_address[1])
+    pg.wait_for_function("window.lpWasm && window.lpWasm.ready", timeout=60000)
+    pg.errors = errors
+    yield pg
+    b.close()
+    pw.stop()
+    httpd.shutdown()
+
+
+def native(name, steps):
+    sim = Scene.load(name).build()
+    for _ in range(steps):
+        sim.world.step(sim.dt, sim.substeps)
+    w = sim.world
+    return "%016x" % w.state_hash(), np.asarray(w.pos, float).copy(), np.asarray(w.vel, float).copy()
+
+
+@pytest.mark.parametrize("name", sorted(s.split(".")[0] for s in os.listdir(
+    os.path.join(WASM_DIR, "scenes"))) if os.path.isdir(os.path.join(WASM_DIR, "scenes")) else [])
+def test_the_page_runs_a_bundled_scene_like_the_native_build(page, name):
+    page.evaluate("(n) => lpWasm.open(n, true)", name)
+    h = page.evaluate("(k) => lpWasm.run(k)", STEPS)
+    assert page.evaluate("lpWasm.steps()") == STEPS
+    want, pos, vel = native(name, STEPS)
+    if name in TRANSCENDENTAL:
+        p, v = page.evaluate("lpWasm.state()")
+        p, v = np.array(p).reshape(-1, 3), np.array(v).reshape(-1, 3)
+        scale_p = max(1.0, float(np.abs(pos).max()))
+        scale_v = max(1.0, float(np.abs(vel).max()))
+        assert p.shape == pos.shape
+        assert np.abs(p - pos).max() <= 1e-9 * scale_p
+        assert np.abs(v - vel).max() <= 1e-9 * scale_v
+    else:
+        assert h == want, "%s: wasm %s, native %s" % (name, h, want)
+    assert not page.errors
+
+
+def test_every_bundled_scene_is_in_the_page():
+    from libparticle.scene import bundled
+    have = {s.split(".")[0] for s in os.listdir(os.path.join(WASM_DIR, "scenes"))}
+    assert have == set(bundled())
+
+
+def test_a_mouse_drag_in_the_page_pulls_a_particle(page):
+    page.evaluate("lpWasm.open('cloth', true)")
+    page.wait_for_function("lpWasm.last && lpWasm.last.n > 0")
+    page.evaluate("lpWasm.pause()")
+    box = page.locator("#view").bounding_box()
+    at = np.array(page.evaluate(
+        "() => Array.from({length: lpWasm.last.n}, (_, i) => lpWasm.project(i))"))
+    pinned = np.array(page.evaluate("Array.from(lpWasm.last.pinned)"), bool)
+    row = int(np.argmax(np.where(pinned, -1e9, at[:, 1])))      # the lowest free particle
+    x, y = box["x"] + at[row, 0], box["y"] + at[row, 1]
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 100, y + 50, steps=4)
+    assert page.evaluate("lpWasm.last.held") == row
+    p0 = np.array(page.evaluate("lpWasm.state()")[0]).reshape(-1, 3)[row]
+    ptr = np.array(page.evaluate("Array.from(lpWasm.last.pointers)"))[:3]
+    page.evaluate("lpWasm.run(30)")
+    p1 = np.array(page.evaluate("lpWasm.state()")[0]).reshape(-1, 3)[row]
+    assert np.linalg.norm(p1 - ptr) < np.linalg.norm(p0 - ptr)   # toward the pointer
+    page.mouse.up()
+    page.evaluate("lpWasm.run(1)")
+    assert page.evaluate("lpWasm.last.npointers") == 0

@@ -1,0 +1,244 @@
+/* The C core's entry points for the WebAssembly page (make wasm; docs/viewer.md).
+ *
+ * One world at a time: lpw_load() creates it from a snapshot (the bundled scenes are
+ * written as snapshots by web/build_scenes.py), lpw_step() advances it, lpw_frame()
+ * writes the same frame layout the live viewer sends (libparticle/viewer/__init__.py:
+ * FRAME_HEADER, encode_frame), so the page's renderer (view.js) draws both. The mouse is
+ * the world's mouse system (one is added if it has none): lpw_grab() picks the unpinned
+ * particle of its group nearest a ray, as the live viewer does, and grabs it.
+ * Public headers only. */
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <particle/particle.h>
+#include <particle/snapshot.h>
+
+#ifdef __EMSCRIPTEN__
+#include <emscripten.h>
+#define LPW_API EMSCRIPTEN_KEEPALIVE
+#else
+#define LPW_API
+#endif
+
+static ps_world *g_world;
+static ps_system *g_mouse;
+static unsigned char *g_frame;
+static size_t g_frame_cap;
+static uint32_t g_seq;
+
+LPW_API const char *lpw_error(void) { return g_world ? ps_world_last_error(g_world) : "no world"; }
+
+static ps_system *find_system(const ps_system_class *cls, size_t skip)
+{
+    size_t i, n = ps_world_system_count(g_world);
+    for (i = 0; i < n; i++) {
+        ps_system *s = ps_world_system_at(g_world, i);
+        if (ps_system_class_of(s) == cls && skip-- == 0) return s;
+    }
+    return NULL;
+}
+
+/* A world from snapshot bytes; a mouse system is added if it has none. 0 or a status. */
+LPW_API int lpw_load(const void *buf, size_t len, double mouse_ks, double mouse_kd)
+{
+    ps_world_def def = ps_world_def_default();
+    ps_world *w = NULL;
+    ps_status st = ps_world_create(&def, &w);
+    if (st != PS_OK) return (int)st;
+    st = ps_world_load(w, buf, len);
+    if (st != PS_OK) {
+        ps_world_destroy(w);
+        return (int)st;
+    }
+    if (g_world) ps_world_destroy(g_world);
+    g_world = w;
+    g_mouse = find_system(&ps_mouse_class, 0);
+    if (!g_mouse) {
+        ps_mouse_def md = ps_mouse_def_default();
+        md.ks = (ps_real)mouse_ks;
+        md.kd = (ps_real)mouse_kd;
+        st = ps_add_mouse(g_world, &md, &g_mouse);
+        if (st != PS_OK) return (int)st;
+    }
+    return 0;
+}
+
+LPW_API int lpw_step(double dt, int substeps)
+{
+    if (!g_world) return (int)PS_ERR_INVALID_ARG;
+    return (int)ps_world_step(g_world, (ps_real)dt, substeps);
+}
+
+LPW_API double lpw_time(void) { return g_world ? (double)ps_world_time(g_world) : 0.0; }
+LPW_API double lpw_steps(void) { return g_world ? (double)ps_world_steps(g_world) : 0.0; }
+LPW_API int lpw_count(void) { return g_world ? (int)ps_world_count(g_world) : 0; }
+
+/* Positions then velocities, 3 n ps_real each (double in this build), for tests. */
+LPW_API const ps_vec3 *lpw_positions(void) { return g_world ? ps_world_positions(g_world) : NULL; }
+LPW_API const ps_vec3 *lpw_velocities(void) { return g_world ? ps_world_velocities(g_world) : NULL; }
+
+/* The state hash (FNV-1a 64 of positions and velocities), as its high or low 32 bits. */
+LPW_API uint32_t lpw_hash_part(int high)
+{
+    uint64_t h = g_world ? ps_world_state_hash(g_world) : 0;
+    return (uint32_t)(high ? h >> 32 : h & 0xffffffffu);
+}
+
+/* The row of the unpinned particle of the mouse's group nearest the ray o + t d within
+ * tol0 + tol1 t of it (t > 0 when tol1 > 0), grabbed; -1 if none. */
+LPW_API int lpw_grab(double ox, double oy, double oz, double dx, double dy, double dz,
+                     double tol0, double tol1)
+{
+    size_t i, n, best = (size_t)-1;
+    double dl, bs = INFINITY, bt = INFINITY;
+    const ps_vec3 *x;
+    const ps_real *im;
+    const uint32_t *g;
+    uint32_t mg;
+    if (!g_world || !g_mouse) return -1;
+    n = ps_world_count(g_world);
+    x = ps_world_positions(g_world);
+    im = ps_world_inv_masses(g_world);
+    g = ps_world_groups(g_world);
+    mg = ps_system_group(g_mouse);
+    dl = sqrt(dx * dx + dy * dy + dz * dz);
+    if (!(dl > 0)) return -1;
+    dx /= dl; dy /= dl; dz /= dl;
+    for (i = 0; i < n; i++) {
+        double rx = x[i].x - ox, ry = x[i].y - oy, rz = x[i].z - oz;
+        double t = rx * dx + ry * dy + rz * dz;
+        double p2 = rx * rx + ry * ry + rz * rz - t * t;
+        double perp = sqrt(p2 > 0 ? p2 : 0), tol = tol0 + tol1 * (t > 0 ? t : 0), s;
+        if (im[i] == 0 || !(g[i] & mg) || !(perp <= tol) || (tol1 > 0 && !(t > 0))) continue;
+        s = perp / (tol > 0 ? tol : 1e-300);
+        if (s < bs || (s == bs && t < bt)) { bs = s; bt = t; best = i; }
+    }
+    if (best == (size_t)-1) return -1;
+    {
+        ps_vec3 p = x[best];
+        ps_id id;
+        if (ps_mouse_grab(g_mouse, &p, (ps_real)INFINITY, &id) != PS_OK) return -1;
+    }
+    return (int)best;
+}
+
+LPW_API int lpw_move(double x, double y, double z)
+{
+    ps_vec3 p;
+    if (!g_mouse) return (int)PS_ERR_INVALID_ARG;
+    p.x = (ps_real)x; p.y = (ps_real)y; p.z = (ps_real)z;
+    return (int)ps_mouse_move(g_mouse, &p);
+}
+
+LPW_API int lpw_release(void) { return g_mouse ? (int)ps_mouse_release(g_mouse) : 0; }
+
+static int reserve(size_t need)
+{
+    if (need > g_frame_cap) {
+        unsigned char *p = (unsigned char *)realloc(g_frame, need);
+        if (!p) return 0;
+        g_frame = p;
+        g_frame_cap = need;
+    }
+    return 1;
+}
+
+static void put_u32(unsigned char *p, uint32_t v) { memcpy(p, &v, 4); }
+static void put_f32(unsigned char *p, double v) { float f = (float)v; memcpy(p, &f, 4); }
+static void put_f64(unsigned char *p, double v) { memcpy(p, &v, 8); }
+static void put_vec(unsigned char *p, ps_vec3 v)
+{
+    put_f32(p, v.x); put_f32(p + 4, v.y); put_f32(p + 8, v.z);
+}
+
+/* The frame of the world now (the live viewer's layout; wasm is little-endian); its
+ * length in *out_len. NULL when out of memory. Colour values are speeds, 0 to the
+ * largest. */
+LPW_API const unsigned char *lpw_frame(size_t *out_len, int playing, double step_rate)
+{
+    size_t n, i, j, nspr = 0, npin4, ncol = 0, nptr = 0, need, o;
+    const ps_vec3 *x, *v;
+    const ps_real *im;
+    ps_system *s;
+    double vmax = 0;
+    ps_id held;
+    if (!g_world) return NULL;
+    n = ps_world_count(g_world);
+    x = ps_world_positions(g_world);
+    v = ps_world_velocities(g_world);
+    im = ps_world_inv_masses(g_world);
+    for (i = 0; (s = find_system(&ps_spring_class, i)) != NULL; i++) nspr += ps_springs_count(s);
+    ncol = 0;
+    for (i = 0; (s = find_system(&ps_plane_class, i)) != NULL; i++) ncol++;
+    for (i = 0; (s = find_system(&ps_sphere_class, i)) != NULL; i++) ncol++;
+    for (i = 0; (s = find_system(&ps_box_class, i)) != NULL; i++) ncol++;
+    held = g_mouse ? ps_mouse_held(g_mouse) : PS_NULL_ID;
+    nptr = held != PS_NULL_ID ? 1 : 0;
+    npin4 = (n + 3) / 4 * 4;
+    need = 64 + 16 * n + npin4 + 24 * (nspr + nptr) + 48 * ncol;
+    if (!reserve(need)) return NULL;
+    memset(g_frame, 0, need);
+    o = 64;
+    for (i = 0; i < n; i++, o += 12) put_vec(g_frame + o, x[i]);
+    for (i = 0; i < n; i++, o += 4) {
+        double sp = sqrt((double)v[i].x * v[i].x + (double)v[i].y * v[i].y + (double)v[i].z * v[i].z);
+        if (sp > vmax && isfinite(sp)) vmax = sp;
+        put_f32(g_frame + o, sp);
+    }
+    for (i = 0; i < n; i++) g_frame[o + i] = im[i] == 0;
+    o += npin4;
+    for (i = 0; (s = find_system(&ps_spring_class, i)) != NULL; i++) {
+        size_t m = ps_springs_count(s);
+        for (j = 0; j < m; j++, o += 24) {
+            ps_spring sp;
+            size_t ra, rb;
+            if (ps_springs_get(s, j, &sp) == PS_OK && ps_row(g_world, sp.a, &ra) == PS_OK &&
+                ps_row(g_world, sp.b, &rb) == PS_OK) {
+                put_vec(g_frame + o, x[ra]);
+                put_vec(g_frame + o + 12, x[rb]);
+            }
+        }
+    }
+    {
+        uint32_t held_row = 0;
+        if (nptr) {
+            ps_vec3 p;
+            size_t r;
+            if (ps_mouse_pointer(g_mouse, &p) == PS_OK && ps_row(g_world, held, &r) == PS_OK) {
+                put_vec(g_frame + o, p);
+                put_vec(g_frame + o + 12, x[r]);
+                held_row = (uint32_t)r + 1;
+            }
+            o += 24;
+        }
+        put_u32(g_frame + 56, held_row);
+    }
+    for (i = 0; (s = find_system(&ps_plane_class, i)) != NULL; i++, o += 48) {
+        const ps_plane_def *d = (const ps_plane_def *)ps_system_params(s);
+        put_f32(g_frame + o, 0); put_vec(g_frame + o + 4, d->normal); put_vec(g_frame + o + 16, d->point);
+    }
+    for (i = 0; (s = find_system(&ps_sphere_class, i)) != NULL; i++, o += 48) {
+        const ps_sphere_def *d = (const ps_sphere_def *)ps_system_params(s);
+        put_f32(g_frame + o, 1); put_vec(g_frame + o + 4, d->center); put_f32(g_frame + o + 16, d->radius);
+    }
+    for (i = 0; (s = find_system(&ps_box_class, i)) != NULL; i++, o += 48) {
+        const ps_box_def *d = (const ps_box_def *)ps_system_params(s);
+        put_f32(g_frame + o, 2); put_vec(g_frame + o + 4, d->lo); put_vec(g_frame + o + 16, d->hi);
+    }
+    memcpy(g_frame, "LPF1", 4);
+    put_u32(g_frame + 4, ++g_seq);
+    put_f64(g_frame + 8, (double)ps_world_time(g_world));
+    put_f64(g_frame + 16, (double)ps_world_steps(g_world));
+    put_u32(g_frame + 24, (uint32_t)n);
+    put_u32(g_frame + 28, (uint32_t)nspr);
+    put_u32(g_frame + 32, (uint32_t)nptr);
+    put_u32(g_frame + 36, (uint32_t)ncol);
+    put_u32(g_frame + 40, playing ? 1u : 0u);
+    put_f32(g_frame + 44, step_rate);
+    put_f32(g_frame + 48, 0);
+    put_f32(g_frame + 52, vmax > 0 ? vmax : 1);
+    *out_len = need;
+    return g_frame;
+}
