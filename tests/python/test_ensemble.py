@@ -8,11 +8,11 @@ must give the same state hash bit for bit (same build, inputs and seed: DESIGN.m
 determinism). The physics reference is the bouncing ball's apex e^2 h0."""
 import glob
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
@@ -167,49 +167,35 @@ def test_failing_member_is_recorded_and_others_go_on(tmp_path):
     assert nf.rows[1]["status"] == "failed" and "NonFiniteError" in nf.rows[1]["error"]
 
 
-def _children(pid):
-    """Live child processes of pid (from /proc), without the resource tracker."""
-    out = []
-    for d in os.listdir("/proc"):
-        if not d.isdigit():
-            continue
-        try:
-            stat = open("/proc/%s/stat" % d).read()
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            state = stat.rsplit(")", 1)[1].split()[0]
-            cmd = open("/proc/%s/cmdline" % d, "rb").read()
-        except (OSError, ValueError, IndexError):
-            continue
-        if ppid == pid and state != "Z" and b"resource_tracker" not in cmd:
-            out.append(int(d))
-    return out
-
-
 def test_killed_process_worker_member_is_retried(tmp_path):
     """SIGKILL one pool worker while members run: the pool breaks, the members it had in
     flight run again in a new pool, and every hash equals the serial run."""
     out = str(tmp_path / "k")
-    steps = 120
-    ref = lp.ensemble.run("flock", seeds=6, steps=steps, executor="serial").hashes
+    steps, n = 120, 4
+    ref = lp.ensemble.run("flock", seeds=n, steps=steps, executor="serial").hashes
     killed = []
 
-    def killer():
-        t_end = time.time() + 60
-        while time.time() < t_end and not killed:
-            kids = _children(os.getpid())
-            done = len(glob.glob(os.path.join(out, "member-*.npz")))
-            if kids and 1 <= done < 5:
-                os.kill(kids[0], signal.SIGKILL)
-                killed.append(kids[0])
-            time.sleep(0.01)
+    def killer(signum, frame):
+        # on a timer signal in this (the only) thread, so that the pool may fork: a
+        # watcher thread would make it spawn fresh interpreters, seconds slower
+        if killed:
+            return
+        kids = [p.pid for p in multiprocessing.active_children()]  # the pool's workers
+        done = len(glob.glob(os.path.join(out, "member-*.npz")))
+        if kids and 1 <= done < n - 1:
+            os.kill(kids[0], signal.SIGKILL)
+            killed.append(kids[0])
 
-    th = threading.Thread(target=killer, daemon=True)
-    th.start()
-    res = lp.ensemble.run("flock", seeds=6, steps=steps, executor="process", workers=2,
-                          out=out)
-    th.join()
+    old = signal.signal(signal.SIGALRM, killer)
+    signal.setitimer(signal.ITIMER_REAL, 0.005, 0.005)
+    try:
+        res = lp.ensemble.run("flock", seeds=n, steps=steps, executor="process", workers=2,
+                              out=out)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
     assert killed, "no worker was killed: the test did not test anything"
-    assert [r["status"] for r in res.rows] == ["done"] * 6
+    assert [r["status"] for r in res.rows] == ["done"] * n
     assert res.hashes == ref
     assert no_partial_files(out) == []
     assert max(r.get("attempts", 1) for r in res.rows) >= 2, "no member was lost and rerun"
@@ -229,7 +215,7 @@ def _env():
     return env
 
 
-def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path):
+def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path, capsys):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) in the middle:
     only complete member files remain and the manifest lists the missing members; the same
     command again runs only those, and every output equals an uninterrupted sweep's."""
@@ -253,10 +239,10 @@ def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path):
         if os.path.exists(f):
             assert lp.ensemble.load_member(f)["meta"]["status"] == "done"
     inodes = {f: (os.stat(f).st_ino, os.stat(f).st_mtime_ns) for f in have}
-    r = subprocess.run(_sweep_cmd(out), env=_env(), capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr
+    rc, stdout, stderr = sweep_main(_sweep_cmd(out)[4:], capsys)  # the same command again
+    assert rc == 0, stderr
     assert "%d run now, %d already complete" % (len(man["missing"]), 8 - len(man["missing"])) \
-        in r.stdout
+        in stdout
     assert {f: (os.stat(f).st_ino, os.stat(f).st_mtime_ns) for f in have} == inodes
     ref = str(tmp_path / "ref")
     lp.ensemble.run("flock", seeds=8, steps=SWEEP_STEPS, executor="serial", out=ref)
@@ -273,15 +259,29 @@ def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path):
     assert ma["members"] == mb["members"]
 
 
-def test_cli_dry_run_and_grid(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "libparticle", "sweep", BOUNCE, "--set",
-                        "plane.restitution=0.2,0.5", "--set", "world.dt=0.01,0.005",
-                        "--seeds", "3", "--dry-run"], env=_env(), capture_output=True,
-                       text=True, timeout=60)
-    assert r.returncode == 0, r.stderr
-    lines = r.stdout.splitlines()
+def sweep_main(args, capsys):
+    """The command line in this process (no interpreter start-up): (status, out, err)."""
+    from libparticle.__main__ import main
+    rc = main(["sweep"] + args)
+    cap = capsys.readouterr()
+    return rc, cap.out, cap.err
+
+
+def test_cli_dry_run_and_grid(capsys):
+    rc, out, err = sweep_main([BOUNCE, "--set", "plane.restitution=0.2,0.5", "--set",
+                               "world.dt=0.01,0.005", "--seeds", "3", "--dry-run"], capsys)
+    assert rc == 0, err
+    lines = out.splitlines()
     assert len(lines) == 13 and lines[-1].startswith("12 members, 12 to run")
     assert "plane.restitution=0.5 world.dt=0.005" in lines[11] and "seed 2" in lines[11]
+
+
+def test_cli_values_are_toml(capsys):
+    from libparticle.__main__ import _sweep_params
+    assert _sweep_params(['gravity.g=[0, -9.81, 0],[0, -1.62, 0]', 'world.integrator="rk4"',
+                          "world.guard=true,false"]) == {
+        "gravity.g": [[0, -9.81, 0], [0, -1.62, 0]], "world.integrator": ["rk4"],
+        "world.guard": [True, False]}
 
 
 @pytest.mark.parametrize("args, msg", [
@@ -290,13 +290,13 @@ def test_cli_dry_run_and_grid(tmp_path):
     (["--set", "restitution"], "KEY=V1,V2"),
     (["--seeds", "x"], "--seeds"),
     (["--executor", "serial", "--address", "tcp://127.0.0.1:1"], "address"),
+    (["--stats", "nope", "--steps", "1"], "--stats"),
 ])
-def test_cli_bad_arguments_one_line(tmp_path, args, msg):
-    r = subprocess.run([sys.executable, "-m", "libparticle", "sweep", BOUNCE, "--out",
-                        str(tmp_path / "x")] + args, env=_env(), capture_output=True,
-                       text=True, timeout=60)
-    assert r.returncode == 2, r.stderr
-    assert msg in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+def test_cli_bad_arguments_one_line(tmp_path, capsys, args, msg):
+    rc, out, err = sweep_main([BOUNCE, "--out", str(tmp_path / "x"), "--no-progress"] + args,
+                              capsys)
+    assert rc == 2, err
+    assert msg in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_missing_extra_names_it(monkeypatch):

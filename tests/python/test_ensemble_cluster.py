@@ -26,23 +26,80 @@ def need(mod):
         pytest.skip("%s is not installed (make test-ensemble installs it)" % mod)
 
 
+def listening(table, loopback):
+    """Local addresses of the LISTEN sockets (state 0A) of a /proc/net/tcp table that
+    are not on the loopback."""
+    out = set()
+    for line in table.splitlines()[1:]:
+        f = line.split()
+        if len(f) > 3 and f[3] == "0A" and f[1].split(":")[0] not in loopback:
+            out.add(f[1])
+    return out
+
+
+def open_listeners():
+    """(table, local address) of the TCP sockets listening on anything but the loopback."""
+    out = set()
+    for name, loop in (("tcp", ("0100007F",)), ("tcp6", ("00000000000000000000000001000000",
+                                                          "0000000000000000FFFF00000100007F"))):
+        try:
+            table = open("/proc/net/" + name).read()
+        except OSError:
+            continue
+        out |= {(name, a) for a in listening(table, loop)}
+    return out
+
+
+class Watch:
+    """Samples the non-loopback listeners while a sweep runs (a thread)."""
+
+    def __init__(self):
+        self.before = open_listeners()
+        self.seen, self.stop = set(), threading.Event()
+        self.th = threading.Thread(target=self._run, daemon=True)
+        self.th.start()
+
+    def _run(self):
+        while not self.stop.wait(0.2):
+            self.seen |= open_listeners()
+
+    def new(self):
+        self.stop.set()
+        self.th.join()
+        return self.seen - self.before
+
+
 @pytest.fixture(scope="module")
 def serial():
     return lp.ensemble.run("flock", seeds=SEEDS, steps=STEPS, executor="serial").hashes
 
 
+def test_listener_check_can_fail():
+    """The parser of /proc/net/tcp above sees a socket listening on 0.0.0.0 (a made-up
+    table: no server is opened for it) and ignores 127.0.0.1 and non-listening ones."""
+    table = ("  sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt\n"
+             "   0: 00000000:1F90 00000000:0000 0A 00000000:00000000 00:00000000 00000000\n"
+             "   1: 0100007F:1F91 00000000:0000 0A 00000000:00000000 00:00000000 00000000\n"
+             "   2: 0200000A:1F92 0100000A:0050 01 00000000:00000000 00:00000000 00000000\n")
+    assert listening(table, ("0100007F",)) == {"00000000:1F90"}
+
+
 def test_dask_local_cluster_equals_serial(serial, tmp_path):
     need("distributed")
+    watch = Watch()
     res = lp.ensemble.run("flock", seeds=SEEDS, steps=STEPS, executor="dask", workers=2,
                           out=str(tmp_path / "d"))
+    assert watch.new() == set(), "the local cluster must listen on 127.0.0.1 only"
     assert res.hashes == serial
     assert len({r["pid"] for r in res.rows}) == 2, "both workers should have run members"
 
 
 def test_ray_local_equals_serial(serial, tmp_path):
     need("ray")
+    watch = Watch()
     res = lp.ensemble.run("flock", seeds=SEEDS, steps=STEPS, executor="ray", workers=2,
                           out=str(tmp_path / "r"))
+    assert watch.new() == set(), "the local Ray must listen on 127.0.0.1 only"
     assert res.hashes == serial
     assert all(r["pid"] != os.getpid() for r in res.rows)
 

@@ -320,12 +320,12 @@ def load_member(path):
     """A member file as a dict: ``meta`` (its record) and ``frames``, a list of dicts
     (step, time, ids, pos, vel), plus ``mass`` (at the end)."""
     with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"]))
-        off = z["offsets"]
-        frames = [{"step": int(z["step"][k]), "time": float(z["time"][k]),
-                   "ids": z["ids"][off[k]:off[k + 1]], "pos": z["pos"][off[k]:off[k + 1]],
-                   "vel": z["vel"][off[k]:off[k + 1]]} for k in range(len(z["step"]))]
-        return {"meta": meta, "frames": frames, "mass": z["mass"]}
+        a = {k: z[k] for k in ("meta", "offsets", "step", "time", "ids", "pos", "vel", "mass")}
+    off = a["offsets"]
+    frames = [{"step": int(a["step"][k]), "time": float(a["time"][k]),
+               "ids": a["ids"][off[k]:off[k + 1]], "pos": a["pos"][off[k]:off[k + 1]],
+               "vel": a["vel"][off[k]:off[k + 1]]} for k in range(len(a["step"]))]
+    return {"meta": json.loads(str(a["meta"])), "frames": frames, "mass": a["mass"]}
 
 
 def _read_meta(path):
@@ -723,24 +723,41 @@ def _dask(jobs, workers, address, retries):
             cluster.close()
 
 
+def _ray_local_init(ray, workers):
+    """A local Ray whose servers all listen on 127.0.0.1: Ray binds them to the node's
+    address, which on Linux it takes from the network unless told this is a one-machine
+    setup (the switch it uses on macOS and Windows); dashboard off; the workers import
+    libparticle from where this process does."""
+    from ray._private import ray_constants
+
+    var = ray_constants.ENABLE_RAY_CLUSTERS_ENV_VAR
+    old_env, old_flag = os.environ.get(var), ray_constants.ENABLE_RAY_CLUSTER
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    path = os.pathsep.join([here] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+                                     if p])
+    os.environ[var] = "0"
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                 configure_logging=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = old_flag
+        if old_env is None:
+            del os.environ[var]
+        else:
+            os.environ[var] = old_env
+
+
 def _ray(jobs, workers, address, retries):
     ray = _need("ray")
     started = False
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     if not ray.is_initialized():
-        kw = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
         if address is None:
-            kw.update(num_cpus=workers, _node_ip_address="127.0.0.1")
+            _ray_local_init(ray, workers)
         else:
-            kw["address"] = address
-        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
-        # the workers import libparticle from where this process does
-        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        kw["runtime_env"] = {"env_vars": {"PYTHONPATH": os.pathsep.join(
-            [here] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])}} \
-            if address is None else None
-        if kw["runtime_env"] is None:
-            del kw["runtime_env"]
-        ray.init(**kw)
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
         started = True
     remote = ray.remote(num_cpus=1, max_retries=retries)(_run_member)
     refs = {}
