@@ -224,6 +224,36 @@ def test_a_screenshot_shows_particle_colours_where_the_world_has_particles(brows
         page.close()
 
 
+def test_the_page_colours_a_fluid_by_density(browser):
+    from libparticle.scene import Scene
+    sim = Scene.load("dam_break").build()
+    with Viewer(sim) as v:
+        page = open_page(browser, v)
+        assert "density" in page.evaluate("lpViewer.hello.colors")
+        page.select_option("#color", "density")
+        wait(lambda: v.color == "density", what="the colour command")
+        v.pause()
+        v.sync()
+        wait(lambda: (lambda f: f["steps"] == sim.world.steps and not f["playing"])(
+            page_frame(page)), what="the paused frame")
+        vals = np.array(page.evaluate("Array.from(lpViewer.last.values)"))
+        # the frame carries the world's densities (float32), the colour range their
+        # 1st..99th percentiles
+        rho = np.asarray(sim.world.density, float)
+        assert np.array_equal(vals.astype(np.float32), rho.astype(np.float32))
+        lo, hi = page.evaluate("[lpViewer.last.vmin, lpViewer.last.vmax]")
+        assert np.isclose(lo, np.percentile(rho, 1), rtol=1e-6)
+        assert np.isclose(hi, np.percentile(rho, 99), rtol=1e-6)
+        # a name the world has no array of is refused, and the viewer goes on
+        page.evaluate("lpViewer.send({cmd: 'color', name: 'no_such_array'})")
+        wait(lambda: page.evaluate("lpViewer.errors.length") > 0, what="the error line")
+        assert "no_such_array" in page.evaluate("lpViewer.errors[0]") and v.color == "density"
+        v.step()
+        v.sync()
+        wait(lambda: page_frame(page)["steps"] == sim.world.steps, what="a frame after it")
+        page.close()
+
+
 def test_a_closed_page_or_a_page_that_never_reads_stops_nothing_else(browser):
     w, ids = grid_world(gravity=True)
     with Viewer(w) as v:

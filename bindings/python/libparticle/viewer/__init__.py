@@ -342,7 +342,15 @@ class Viewer:
                 "background": list(render.BACKGROUND), "dt": self.dt,
                 "color": self.color if isinstance(self.color, str) else "value",
                 "count": len(x), "can_reset": self._start is not None or
-                self._rebuild is not None}
+                self._rebuild is not None, "colors": self._colour_names()}
+
+    def _colour_names(self):
+        """What the page may colour by: speed, group, mass, and a fluid's density and
+        pressure."""
+        names = ["speed", "group", "mass"]
+        if any(type(s).__name__ == "Fluid" for s in self.world.systems):
+            names += ["density", "pressure"]
+        return names
 
     def _broadcast(self, obj):
         for c in list(self._clients):
@@ -395,8 +403,10 @@ class Viewer:
         elif cmd == "release":
             self.mouse.release()
         elif cmd == "color":
-            self.color = render.check_color(str(c["name"]))
-            render.color_values(self.world, self.color)  # raises for a bad name
+            name = render.check_color(str(c["name"]))
+            if name != "group":
+                render.color_values(self.world, name)  # raises for a bad name
+            self.color = name
         elif cmd == "_sync":
             c["event"].set()
             return False
@@ -468,7 +478,11 @@ class Viewer:
                 due = now
                 self.step_rate = 0.0
             if changed and (not self.playing or now - last_pub >= 1 / 60):
-                self._publish()
+                try:
+                    self._publish()
+                except Exception as e:  # e.g. a colour the world can no longer give
+                    self.playing, self.color = False, "speed"
+                    self._broadcast({"type": "error", "message": "frame: %s" % e})
                 last_pub = now
 
     # ---- http + websocket ------------------------------------------------------------

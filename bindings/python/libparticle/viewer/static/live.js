@@ -68,7 +68,17 @@
     s.onmessage = function (ev) {
       if (typeof ev.data === "string") {
         var m = JSON.parse(ev.data);
-        if (m.type === "hello") { st.hello = m; view.setStyle(m); panel(m); view.fitted = false; }
+        if (m.type === "hello") {
+          st.hello = m; view.setStyle(m); panel(m); view.fitted = false;
+          var sel = document.getElementById("color");
+          sel.innerHTML = "";
+          (m.colors || ["speed", "group"]).forEach(function (c) {
+            var o = document.createElement("option");
+            o.textContent = c;
+            sel.appendChild(o);
+          });
+          sel.value = m.color;
+        }
         else if (m.type === "error") { st.errors.push(m.message); msg.textContent = m.message; }
         return;
       }
