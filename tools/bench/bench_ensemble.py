@@ -60,9 +60,14 @@ def main():
         if ex == "serial":
             serial = wall
         ratio = "" if serial is None else "  %.2fx serial" % (wall / serial)
-        print("%-22s %7.2f s%s  (%.2fx the hand loop)  hashes %s" % (
-            ex if ex == "serial" else "%s, %d workers" % (ex, a.workers), wall, ratio,
-            wall / hand, "equal" if same else "DIFFER"))
+        # the members' own wall times (measured where they ran): their sum over the
+        # sweep's wall is the parallelism the machine gave (2 on 2 idle cores)
+        member = sum(r["wall"] for r in res.rows)
+        print("%-22s %7.2f s%s  (%.2fx the hand loop)  members %.2f s each, parallelism "
+              "%.2f  hashes %s" % (
+                  ex if ex == "serial" else "%s, %d workers" % (ex, a.workers), wall, ratio,
+                  wall / hand, member / len(res.rows), member / wall,
+                  "equal" if same else "DIFFER"))
         if not same:
             return 1
     return 0
