@@ -6,3 +6,7 @@ ps_status ps_world_save(ps_world *w, void *buf, size_t cap, size_t *out_len);
 ps_status ps_world_load(ps_world *w, const void *buf, size_t len);
 ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
                                 const struct ps_system_class *const *classes, size_t nclasses);
+size_t ps_world_load_bound(const ps_world *w, size_t len);
+ps_status ps_world_load_limit(ps_world *w, const void *buf, size_t len,
+                              const struct ps_system_class *const *classes, size_t nclasses,
+                              size_t max_bytes);

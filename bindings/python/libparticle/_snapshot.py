@@ -134,7 +134,7 @@ def _bytes(data):
                         % type(data).__name__) from None
 
 
-def _stage(world, data, bindings):
+def _stage(world, data, bindings, max_bytes=0):
     """Steps 1-3 of the module doc: (new owner, [(wrapper, ptrs, attrs)] in run order,
     [(dropped wrapper, attrs)], layout). Changes nothing of `world`."""
     old = _c_systems(world._w)
@@ -163,7 +163,8 @@ def _stage(world, data, bindings):
             classes.append(c)
     owner = _new_owner(world, lib.ps_world_capacity(world._w))
     arr = ffi.new("const ps_system_class *[]", classes)
-    st = lib.ps_world_load_classes(owner.world, ffi.from_buffer(data), len(data), arr, len(classes))
+    st = lib.ps_world_load_limit(owner.world, ffi.from_buffer(data), len(data), arr, len(classes),
+                                 max_bytes)
     if st != lib.PS_OK:
         raise error_for(st, owner.world)
 
@@ -205,13 +206,22 @@ def _stage(world, data, bindings):
     return owner, staged, dropped, lay
 
 
-def restore(world, data, bindings=None):
+def restore(world, data, bindings=None, max_bytes=None):
     """Replaces the whole state of `world` with the snapshot `data` (module doc).
-    `bindings`: None (the world's own wrappers) or [(wrapper, positions)] of a pickle."""
+    `bindings`: None (the world's own wrappers) or [(wrapper, positions)] of a pickle.
+    `max_bytes`: the most memory the load may allocate (None: the C library's bound,
+    ps_world_load_bound)."""
     data = _bytes(data)
+    if max_bytes is None:
+        max_bytes = 0
+    elif isinstance(max_bytes, bool) or not isinstance(max_bytes, int):
+        raise TypeError("max_bytes must be an int or None, not %s" % type(max_bytes).__name__)
+    elif not 0 < max_bytes < 2**63:
+        raise ValueError("max_bytes must be > 0 (or None for the default bound), got %d"
+                         % max_bytes)
     with world._lock:
         world._not_busy("World.restore")
-        owner, staged, dropped, lay = _stage(world, data, bindings)
+        owner, staged, dropped, lay = _stage(world, data, bindings, max_bytes)
         # commit: assignments only from here on
         old_owner = world._owner
         for s, attrs in dropped:

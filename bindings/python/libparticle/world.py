@@ -689,7 +689,7 @@ class World:
         UnsupportedError for a C system class without save/load hooks."""
         return _snapshot.save(self)
 
-    def restore(self, data):
+    def restore(self, data, max_bytes=None):
         """Replaces the whole state with a snapshot (bytes from snapshot()). Damaged,
         truncated or foreign bytes raise CorruptError (UnsupportedError: the other
         precision or an integrator this build lacks; NotFoundError: a system class it
@@ -698,8 +698,13 @@ class World:
         systems of their classes at their positions (the same objects, their Python
         attributes set to the restored values); the others get new objects (see
         ``systems``) and the ones left out are removed. Views taken before are
-        detached, as after growth."""
-        _snapshot.restore(self, data)
+        detached, as after growth.
+
+        The load allocates at most `max_bytes` (None: 16 bytes per snapshot byte, plus
+        what this world holds now, plus 1 MiB: ps_world_load_bound); a snapshot that
+        needs more raises CapacityError and changes nothing, so untrusted bytes cannot
+        make it take gigabytes."""
+        _snapshot.restore(self, data, max_bytes=max_bytes)
 
     def __getstate__(self):
         return _snapshot.getstate(self)

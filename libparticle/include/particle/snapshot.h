@@ -83,6 +83,27 @@ ps_status ps_world_load(ps_world *w, const void *buf, size_t len);
  * restores user plugins into a world that does not hold them yet. */
 ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
                                 const struct ps_system_class *const *classes, size_t nclasses);
+
+/* The memory a heap load may take. A snapshot is untrusted input: a few kilobytes that
+ * name many slots, wide plugin columns or a huge table (a collider log) must not make
+ * the loader allocate gigabytes. Everything a heap load allocates for the new state --
+ * the world, its columns, id map and scratch, every system's create and load hooks --
+ * is counted before it is allocated; a load that would go past max_bytes answers
+ * PS_ERR_CAPACITY and changes nothing (the rows it needs are checked against the limit
+ * before anything is allocated at all). max_bytes 0 means the default bound,
+ * ps_world_load_bound(w, len):
+ *   PS_LOAD_BYTES_PER_BYTE * len + (the bytes w holds now) + PS_LOAD_BASE_BYTES
+ * so a world always restores its own snapshots, and a fresh world restores any snapshot
+ * whose state is about its own size. (GSL's solver objects, which GSL allocates itself,
+ * come on top: about 4 doubles per state component.) Arena worlds never allocate beyond
+ * their arena: max_bytes does not apply to them. ps_world_load and
+ * ps_world_load_classes use the default bound. */
+#define PS_LOAD_BYTES_PER_BYTE 16
+#define PS_LOAD_BASE_BYTES ((size_t)1 << 20)
+size_t ps_world_load_bound(const ps_world *w, size_t len); /* 0 for a NULL world */
+ps_status ps_world_load_limit(ps_world *w, const void *buf, size_t len,
+                              const struct ps_system_class *const *classes, size_t nclasses,
+                              size_t max_bytes);
 #endif /* PS_NO_SNAPSHOT */
 
 #ifdef __cplusplus

@@ -133,6 +133,7 @@ struct ps_world {
     int arena;               /* 1: all memory from [arena_base, arena_base + arena_size) */
     unsigned char *arena_base;
     size_t arena_size, arena_used;
+    size_t heap_bytes;       /* heap worlds: bytes of the live blocks from ps__alloc */
 
     size_t count, cap;
     ps_column cols[PS_MAX_COLUMNS];

@@ -75,7 +75,9 @@ void *ps__alloc(ps_world *w, size_t size) {
         w->arena_used = at + size;
         return w->arena_base + at;
     }
-    return w->alloc.alloc(size, PS_ALIGN, w->alloc.ctx);
+    void *p = w->alloc.alloc(size, PS_ALIGN, w->alloc.ctx);
+    if (p) w->heap_bytes += size;
+    return p;
 }
 
 void ps__free(ps_world *w, void *p, size_t size) {
@@ -89,7 +91,9 @@ void ps__free(ps_world *w, void *p, size_t size) {
         PS_POISON(b, size);
         return;
     }
-    w->alloc.free(p, size == 0 ? 1 : size, w->alloc.ctx);
+    if (size == 0) size = 1;
+    w->heap_bytes -= size < w->heap_bytes ? size : w->heap_bytes;
+    w->alloc.free(p, size, w->alloc.ctx);
 }
 
 void *ps_world_alloc(ps_world *w, size_t size, size_t align) {

@@ -544,9 +544,11 @@ static ps_status parse(ps_world *w, const unsigned char *b, size_t len, snap *sn
     sn->guard = (int)guard;
     sn->integ = ps__find_integrator(iname);
     if (!sn->integ) {
+#ifndef PS_WITH_GSL
         if (strncmp(iname, "gsl:", 4) == 0)
             return ps__fail(w, PS_ERR_UNSUPPORTED, "snapshot rejected: integrator '%s' needs GSL, "
                             "this build has none", iname);
+#endif
         return ps__fail(w, PS_ERR_NOT_FOUND, "snapshot rejected: unknown integrator '%s'", iname);
     }
 
@@ -651,24 +653,96 @@ static ps_status add_systems(ps_world *nw, const snap *sn) {
     return PS_OK;
 }
 
-static ps_status load_heap(ps_world *w, const snap *sn) {
+/* The memory bound of a heap load (snapshot.h): every allocation of the new state goes
+ * through this allocator, which counts it before asking the host's and refuses past the
+ * budget. Frees are not credited back: the bound is on what a load allocates at all. */
+typedef struct load_budget {
+    ps_allocator host;
+    size_t left, limit, used;
+    int hit; /* an allocation was refused for the budget, not by the host */
+} load_budget;
+
+static void *budget_alloc(size_t size, size_t align, void *ctx) {
+    load_budget *b = (load_budget *)ctx;
+    if (size > b->left) {
+        b->hit = 1;
+        return NULL;
+    }
+    void *p = b->host.alloc(size, align, b->host.ctx);
+    if (p) {
+        b->left -= size;
+        b->used += size;
+    }
+    return p;
+}
+
+static void budget_free(void *ptr, size_t size, void *ctx) {
+    load_budget *b = (load_budget *)ctx;
+    b->host.free(ptr, size, b->host.ctx);
+}
+
+size_t ps_world_load_bound(const ps_world *w, size_t len) {
+    if (!w) return 0;
+    size_t b = PS_LOAD_BASE_BYTES + w->heap_bytes;
+    size_t in = len > ((size_t)-1 - b) / PS_LOAD_BYTES_PER_BYTE ? ((size_t)-1 - b) / PS_LOAD_BYTES_PER_BYTE
+                                                                : len;
+    return b + PS_LOAD_BYTES_PER_BYTE * in;
+}
+
+/* Bytes per row of the new world: its columns, the id map, the integrator's scratch and
+ * the guard's backup (what ps_world_create and the columns allocate per row). */
+static size_t row_bytes(const snap *sn, int local_only) {
+    size_t b = sizeof(uint32_t);
+    for (uint32_t c = 0; c < sn->ncols; c++)
+        if (c != PS_COL_F || !local_only) b += sn->col[c].esize;
+    if (!local_only) b += (size_t)sn->integ->scratch * sizeof(ps_vec3);
+    if (sn->guard) b += 2 * sizeof(ps_vec3);
+    return b;
+}
+
+static ps_status load_heap(ps_world *w, const snap *sn, size_t limit) {
+    /* rows: every slot the snapshot uses (live, free and retired ones need a row of the
+     * id map; live and free ones a row of the id column). The world's own capacity is
+     * kept when that fits the bound too (no growth right after a rollback). */
+    size_t need = sn->nslots > sn->count ? sn->nslots : sn->count;
+    if (need == 0) need = 1;
+    size_t per_row = row_bytes(sn, w->local_only);
+    if (need > limit / per_row)
+        return ps__fail(w, PS_ERR_CAPACITY, "snapshot: loading it needs more than %zu bytes of "
+                        "memory (%zu rows of %zu bytes), the limit is %zu (%d x its %zu bytes + "
+                        "what the world holds + %zu; ps_world_load_limit sets another)", limit,
+                        need, per_row, limit, PS_LOAD_BYTES_PER_BYTE, sn->len + SNAP_HEADER,
+                        (size_t)PS_LOAD_BASE_BYTES);
+    if (w->cap > need && w->cap <= limit / 2 / per_row) need = w->cap;
+    load_budget budget;
+    budget.host = w->alloc;
+    budget.left = budget.limit = limit;
+    budget.used = 0;
+    budget.hit = 0;
     ps_world_def def = ps_world_def_default();
-    size_t need = sn->count > sn->nslots ? sn->count : sn->nslots;
-    def.capacity = need > w->cap ? need : w->cap;
-    if (def.capacity == 0) def.capacity = 1;
+    def.capacity = need;
     def.integrator = sn->integ->name;
     def.substeps = sn->substeps;
     def.guard = sn->guard;
     def.rtol = sn->rtol;
     def.atol = sn->atol;
-    def.allocator = w->alloc;
+    def.allocator.alloc = budget_alloc;
+    def.allocator.free = budget_free;
+    def.allocator.ctx = &budget;
     def.max_systems = sn->max_systems;
     def.local_only = w->local_only;
     ps_world *nw = NULL;
     ps_status st = ps_world_create(&def, &nw);
-    if (st != PS_OK)
-        return ps__fail(w, st, "snapshot: no memory for the new state (%zu rows): %s",
-                        def.capacity, ps_status_str(st));
+    if (st != PS_OK) {
+        if (budget.hit)
+            return ps__fail(w, PS_ERR_CAPACITY, "snapshot: creating the new state (%zu rows) "
+                            "goes past the load's memory limit of %zu bytes", need, limit);
+        if (st == PS_ERR_NOMEM)
+            return ps__fail(w, st, "snapshot: the allocator refused the new state (%zu rows)",
+                            need);
+        return ps__fail(w, st, "snapshot: cannot create the new state (%zu rows, integrator "
+                        "'%s'): %s", need, sn->integ->name, ps_status_str(st));
+    }
     for (uint32_t c = PS_COL_BUILTIN; c < sn->ncols && st == PS_OK; c++) {
         char name[PS_COLUMN_NAME];
         int idx = -1;
@@ -682,14 +756,19 @@ static ps_status load_heap(ps_world *w, const snap *sn) {
         st = add_systems(nw, sn);
     }
     if (st != PS_OK) {
-        ps__fail(w, st, "snapshot: %s", nw->err[0] ? nw->err : ps_status_str(st));
+        if (budget.hit)
+            ps__fail(w, PS_ERR_CAPACITY, "snapshot: loading it goes past its memory limit of %zu "
+                     "bytes (%s)", limit, nw->err[0] ? nw->err : ps_status_str(st));
+        else
+            ps__fail(w, st, "snapshot: %s", nw->err[0] ? nw->err : ps_status_str(st));
         ps_world_destroy(nw);
-        return st;
+        return budget.hit ? PS_ERR_CAPACITY : st;
     }
     /* swap the contents: w becomes the new world, nw holds the old one and is destroyed */
     ps_world old = *w;
     *w = *nw;
     *nw = old;
+    w->alloc = budget.host; /* the budget ends with the load */
     for (size_t i = 0; i < w->nsystems; i++) w->order[i]->world = w;
     for (size_t i = 0; i < nw->nsystems; i++) nw->order[i]->world = nw;
     w->err[0] = '\0';
@@ -766,8 +845,9 @@ static ps_status load_arena(ps_world *w, const snap *sn) {
     return PS_OK;
 }
 
-ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
-                                const ps_system_class *const *classes, size_t nclasses) {
+ps_status ps_world_load_limit(ps_world *w, const void *buf, size_t len,
+                              const ps_system_class *const *classes, size_t nclasses,
+                              size_t max_bytes) {
     if (!w) return PS_ERR_INVALID_ARG;
     if (!buf && len) return ps__fail(w, PS_ERR_INVALID_ARG, "snapshot bytes are NULL");
     if (!classes && nclasses) return ps__fail(w, PS_ERR_INVALID_ARG, "class list is NULL");
@@ -775,7 +855,13 @@ ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
     snap sn;
     ps_status st = parse(w, (const unsigned char *)buf, len, &sn, classes, nclasses);
     if (st != PS_OK) return st;
-    return w->arena ? load_arena(w, &sn) : load_heap(w, &sn);
+    return w->arena ? load_arena(w, &sn)
+                    : load_heap(w, &sn, max_bytes ? max_bytes : ps_world_load_bound(w, len));
+}
+
+ps_status ps_world_load_classes(ps_world *w, const void *buf, size_t len,
+                                const ps_system_class *const *classes, size_t nclasses) {
+    return ps_world_load_limit(w, buf, len, classes, nclasses, 0);
 }
 
 ps_status ps_world_load(ps_world *w, const void *buf, size_t len) {
