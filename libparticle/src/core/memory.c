@@ -76,7 +76,9 @@ void *ps__alloc(ps_world *w, size_t size) {
         return w->arena_base + at;
     }
     void *p = w->alloc.alloc(size, PS_ALIGN, w->alloc.ctx);
-    if (p) w->heap_bytes += size;
+#ifndef PS_NO_SNAPSHOT
+    if (p) w->heap_bytes += size; /* what the world holds: the snapshot load's bound */
+#endif
     return p;
 }
 
@@ -92,7 +94,9 @@ void ps__free(ps_world *w, void *p, size_t size) {
         return;
     }
     if (size == 0) size = 1;
+#ifndef PS_NO_SNAPSHOT
     w->heap_bytes -= size < w->heap_bytes ? size : w->heap_bytes;
+#endif
     w->alloc.free(p, size, w->alloc.ctx);
 }
 
