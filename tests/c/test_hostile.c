@@ -64,10 +64,12 @@ static int unchanged(ps_world *t, const unsigned char *ref, size_t n) {
  * broken build fails here instead of exhausting the machine. */
 typedef struct counting {
     size_t asked, cap;
+    long allocs_left; /* < 0: no limit on the number of allocations */
 } counting;
 static void *count_alloc(size_t size, size_t align, void *ctx) {
     counting *c = (counting *)ctx;
-    if (size > c->cap - c->asked) return NULL;
+    if (size > c->cap - c->asked || c->allocs_left == 0) return NULL;
+    if (c->allocs_left > 0) c->allocs_left--;
     c->asked += size;
     unsigned char *raw = (unsigned char *)malloc(size + align + sizeof(void *));
     if (!raw) return NULL;
@@ -122,7 +124,7 @@ static size_t slot_bomb(unsigned char *buf, uint32_t nslots) {
 /* The load's allocations, summed, stay within the documented bound; the refused load
  * changes nothing. */
 static void check_bounded_load(const unsigned char *snap, size_t n, const char *what) {
-    counting c = {0, (size_t)512 << 20};
+    counting c = {0, (size_t)512 << 20, -1};
     ps_world *t = counted_world(&c, 1024);
     if (!t) return;
     ps_vec3 p = v3(1, 2, 3);
@@ -157,7 +159,7 @@ TEST(snapshot_wide_columns_keep_small_capacity) {
     /* the same 17 wide columns and no slots: a legitimate, tiny snapshot. Loading it
      * into a 1024-row world must not give the new world 1024 rows of 70 KB each. */
     size_t n = slot_bomb(snap_a, 0);
-    counting c = {0, (size_t)512 << 20};
+    counting c = {0, (size_t)512 << 20, -1};
     ps_world *t = counted_world(&c, 1024);
     if (!t || !n) { ps_world_destroy(t); return; }
     size_t before = c.asked, bound = ps_world_load_bound(t, n);
@@ -230,7 +232,7 @@ TEST(snapshot_unknown_gsl_stepper) {
     if (!at) return;
     memcpy(snap_a + at, "gsl:zz", 6);
     refix(snap_a, n);
-    ps_world *t = counted_world(&(counting){0, (size_t)64 << 20}, 4);
+    ps_world *t = counted_world(&(counting){0, (size_t)64 << 20, -1}, 4);
     if (!t) return;
     ps_status st = ps_world_load(t, snap_a, n);
 #ifdef PS_WITH_GSL
@@ -270,6 +272,129 @@ TEST(snapshot_creation_failure_says_why) {
 #endif
 #endif /* snapshots, heap */
 
+/* ---- refused calls change nothing (bytewise) --------------------------------------- */
+
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP) && !defined(PS_NO_FLUID)
+/* ps_add_plane / ps_add_fluid refused by the allocator at each of their allocations in
+ * turn: the world saves to the same bytes as before (their columns are gone too). */
+TEST(refused_add_system_leaves_no_column) {
+    counting c = {0, (size_t)256 << 20, -1};
+    ps_world *w = counted_world(&c, 16);
+    if (!w) return;
+    ps_vec3 p = v3(0, 1, 0);
+    CHECK_OK(ps_spawn(w, &p, NULL, 1, NULL));
+    for (int kind = 0; kind < 2; kind++) {
+        /* (columns stay in a world after their system is removed: a new baseline) */
+        size_t bn = save(w, snap_b);
+        int refused = 0;
+        ps_status st = PS_ERR_NOMEM;
+        for (long k = 0; k < 40 && st != PS_OK; k++) {
+            ps_system *s = NULL;
+            c.allocs_left = k;
+            if (kind == 0) {
+                ps_plane_def d = ps_plane_def_default();
+                st = ps_add_plane(w, &d, &s);
+            } else {
+                ps_fluid_def d = ps_fluid_def_default();
+                st = ps_add_fluid(w, &d, &s);
+            }
+            c.allocs_left = -1;
+            if (st != PS_OK) {
+                refused++;
+                CHECK(st == PS_ERR_NOMEM, "%s", ps_status_str(st));
+                CHECK(unchanged(w, snap_b, bn), "%s refused after %ld allocations changed the "
+                      "world", kind ? "ps_add_fluid" : "ps_add_plane", k);
+            } else {
+                CHECK_OK(ps_world_remove_system(w, s));
+            }
+        }
+        CHECK(st == PS_OK && refused >= 2, "kind %d: %d refusals, then %s", kind, refused,
+              ps_status_str(st));
+    }
+    ps_world_destroy(w);
+}
+#endif
+
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
+static unsigned char arena_buf[1u << 20] __attribute__((aligned(64)));
+
+/* An arena load refused for room (PS_ERR_CAPACITY) at every size of def.arena_extra:
+ * the snapshot has two plugin columns and an integrator with more scratch (rk4), so the
+ * old loader's column check passed before the integrator took the room. */
+TEST(refused_arena_load_leaves_no_column) {
+    ps_world_def d = ps_world_def_default();
+    d.capacity = 32;
+    d.integrator = "rk4";
+    ps_world *src = NULL;
+    CHECK_OK(ps_world_create(&d, &src));
+    if (!src) return;
+    int idx;
+    CHECK_OK(ps_world_add_column(src, "extra_a", 8, &idx));
+    CHECK_OK(ps_world_add_column(src, "extra_b", 8, &idx));
+    ps_vec3 p = v3(1, 0, 0);
+    CHECK_OK(ps_spawn(src, &p, NULL, 1, NULL));
+    size_t n = save(src, snap_a);
+    ps_world_destroy(src);
+    int refused = 0, loaded = 0;
+    for (size_t extra = 0; extra <= 8192 && !loaded; extra += 64) {
+        ps_world_def a = ps_world_def_default();
+        a.capacity = 32;
+        a.integrator = "verlet";
+        a.arena_extra = extra;
+        size_t bytes = ps_world_bytes(&a);
+        ps_world *t = NULL;
+        CHECK(bytes <= sizeof arena_buf, "arena of %zu bytes", bytes);
+        if (bytes > sizeof arena_buf || ps_world_init(arena_buf, bytes, &a, &t) != PS_OK) break;
+        size_t bn = save(t, snap_b);
+        ps_status st = ps_world_load(t, snap_a, n);
+        if (st == PS_OK) {
+            loaded = 1;
+        } else {
+            refused++;
+            CHECK(st == PS_ERR_CAPACITY, "%s", ps_status_str(st));
+            CHECK(unchanged(t, snap_b, bn), "refused arena load (arena_extra %zu) changed the "
+                  "world: %s", extra, ps_world_last_error(t));
+            CHECK(ps_world_find_column(t, "extra_a", &idx) == PS_ERR_NOT_FOUND, "column left");
+        }
+        ps_world_destroy(t);
+    }
+    CHECK(loaded && refused > 2, "loaded %d after %d refusals", loaded, refused);
+}
+
+/* A batch setter with one bad value (a denormal mass: 1/m is infinite) refuses the whole
+ * batch before writing any row. */
+TEST(refused_batch_setters_write_nothing) {
+    ps_world_def d = ps_world_def_default();
+    d.capacity = 8;
+    ps_world *w = NULL;
+    CHECK_OK(ps_world_create(&d, &w));
+    if (!w) return;
+    ps_vec3 pos[3] = {v3(0, 0, 0), v3(1, 0, 0), v3(2, 0, 0)};
+    ps_id ids[3];
+    CHECK_OK(ps_spawn_batch(w, 3, pos, NULL, NULL, NULL, ids));
+    size_t bn = save(w, snap_b), bad = 99;
+#ifdef PS_FLOAT
+    const ps_real denormal = (ps_real)1e-40f;
+#else
+    const ps_real denormal = (ps_real)1e-310;
+#endif
+    ps_real m[2] = {2, denormal};
+    CHECK_STATUS(ps_set_mass_batch(w, 2, ids, m, &bad), PS_ERR_INVALID_ARG);
+    CHECK(bad == 1, "bad %zu", bad);
+    CHECK(unchanged(w, snap_b, bn), "a refused ps_set_mass_batch wrote a mass");
+    ps_id mixed[2] = {ids[0], ids[2] + ((ps_id)1 << 32)};
+    uint32_t g[2] = {4, 4};
+    CHECK_STATUS(ps_set_groups_batch(w, 2, mixed, g, &bad), PS_ERR_STALE_ID);
+    CHECK_STATUS(ps_set_pinned_batch(w, 2, mixed, 1, &bad), PS_ERR_STALE_ID);
+    CHECK(bad == 1, "bad %zu", bad);
+    CHECK(unchanged(w, snap_b, bn), "a refused batch setter changed the world");
+    m[1] = 3;
+    CHECK_OK(ps_set_mass_batch(w, 2, ids, m, NULL));
+    CHECK(ps_world_masses(w)[1] == 3, "committed");
+    ps_world_destroy(w);
+}
+#endif
+
 int main(void) {
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
     RUN(snapshot_retired_slots_bomb);
@@ -280,6 +405,13 @@ int main(void) {
 #ifdef PS_WITH_GSL
     RUN(snapshot_creation_failure_says_why);
 #endif
+#endif
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP) && !defined(PS_NO_FLUID)
+    RUN(refused_add_system_leaves_no_column);
+#endif
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
+    RUN(refused_arena_load_leaves_no_column);
+    RUN(refused_batch_setters_write_nothing);
 #endif
     END();
 }

@@ -73,3 +73,17 @@ def test_restore_takes_a_limit():
     for bad in (1.5, "10", True):
         with pytest.raises(TypeError):
             w.restore(data, max_bytes=bad)
+
+
+def test_refused_set_mass_writes_nothing():
+    """A denormal mass (1/m infinite) in a batch: the whole batch is refused before any
+    row is written (the C batch setter validates every value, then commits)."""
+    w = lp.World()
+    ids = w.spawn(np.zeros((3, 3)), mass=[1.0, 1.5, 2.5])
+    before = w.snapshot()
+    tiny = 1e-310 if lp.PRECISION == "double" else 1e-40
+    with pytest.raises(lp.ParticleError):
+        w.set_mass(ids[:2], [2.0, tiny])
+    assert w.snapshot() == before
+    w.set_mass(ids[:2], [2.0, 3.0])
+    assert list(w.mass) == [2.0, 3.0, 2.5]

@@ -20,43 +20,17 @@ void lp_alive_batch(const ps_world *w, size_t n, const ps_id *ids, uint8_t *aliv
     for (size_t i = 0; i < n; i++) alive[i] = (uint8_t)(ps_alive(w, ids[i]) ? 1 : 0);
 }
 
-static ps_status lp_check_alive(ps_world *w, size_t n, const ps_id *ids, size_t *bad) {
-    for (size_t i = 0; i < n; i++) {
-        size_t r;
-        ps_status st = ps_row(w, ids[i], &r); /* sets the world's message when stale */
-        if (st != PS_OK) {
-            *bad = i;
-            return st;
-        }
-    }
-    return PS_OK;
-}
-
+/* The per-id setters: the C library's batch forms, all or nothing (world.h). */
 ps_status lp_set_pinned_batch(ps_world *w, size_t n, const ps_id *ids, int pinned, size_t *bad) {
-    ps_status st = lp_check_alive(w, n, ids, bad);
-    for (size_t i = 0; st == PS_OK && i < n; i++) st = ps_set_pinned(w, ids[i], pinned);
-    return st;
+    return ps_set_pinned_batch(w, n, ids, pinned, bad);
 }
-
-/* masses: n values (already checked finite and > 0 by the caller; checked again here). */
 ps_status lp_set_mass_batch(ps_world *w, size_t n, const ps_id *ids, const ps_real *mass,
                             size_t *bad) {
-    ps_status st = lp_check_alive(w, n, ids, bad);
-    if (st != PS_OK) return st;
-    for (size_t i = 0; i < n; i++)
-        if (!(mass[i] > 0) || mass[i] - mass[i] != 0) {
-            *bad = i;
-            return PS_ERR_INVALID_ARG;
-        }
-    for (size_t i = 0; st == PS_OK && i < n; i++) st = ps_set_mass(w, ids[i], mass[i]);
-    return st;
+    return ps_set_mass_batch(w, n, ids, mass, bad);
 }
-
 ps_status lp_set_groups_batch(ps_world *w, size_t n, const ps_id *ids, const uint32_t *groups,
                               size_t *bad) {
-    ps_status st = lp_check_alive(w, n, ids, bad);
-    for (size_t i = 0; st == PS_OK && i < n; i++) st = ps_set_groups(w, ids[i], groups[i]);
-    return st;
+    return ps_set_groups_batch(w, n, ids, groups, bad);
 }
 
 /* 1 if the library (and this extension) were compiled with the GSL integrator. */

@@ -197,9 +197,28 @@ void *ps__alloc(ps_world *w, size_t size);
 void ps__free(ps_world *w, void *p, size_t size);
 void ps__arena_unpoison(ps_world *w); /* sanitizer builds: the arena back to the caller */
 size_t ps__align_up(size_t n, size_t a);
+void ps__arena_rewind(ps_world *w, size_t used); /* everything past `used` given back */
 
 /* world.c */
 ps_status ps__ensure_scratch(ps_world *w, const ps_integrator_class *ic);
+
+/* A mass the world accepts: finite, > 0, with a finite, non-zero 1/m (a denormal mass
+ * would make the inverse mass infinite). Spawn, the setters and the loader share it. */
+static inline int ps__mass_ok(ps_real m) {
+    return PS_ISFINITE(m) && m > 0 && PS_ISFINITE(1 / m) && 1 / m > 0;
+}
+
+/* Validate-then-commit for calls that grow the world's structure (add a system, load a
+ * snapshot into an arena): take a mark, do the fallible steps, and on failure undo to
+ * the mark -- the plugin columns added since are removed and freed, and an arena gets
+ * back every byte allocated since (its bump pointer returns to the mark; nothing
+ * allocated after the mark may stay alive). */
+typedef struct ps__mark {
+    int ncols;
+    size_t arena_used;
+} ps__mark;
+ps__mark ps__mark_take(const ps_world *w);
+void ps__mark_undo(ps_world *w, const ps__mark *m);
 
 /* registry.c */
 const ps_integrator_class *ps__find_integrator(const char *name);

@@ -100,6 +100,12 @@ void ps__free(ps_world *w, void *p, size_t size) {
     w->alloc.free(p, size, w->alloc.ctx);
 }
 
+void ps__arena_rewind(ps_world *w, size_t used) {
+    if (!w->arena || used >= w->arena_used) return;
+    PS_POISON(w->arena_base + used, w->arena_used - used);
+    w->arena_used = used;
+}
+
 void *ps_world_alloc(ps_world *w, size_t size, size_t align) {
     if (!w || align > PS_ALIGN || (align & (align - 1))) return NULL;
     return ps__alloc(w, size);

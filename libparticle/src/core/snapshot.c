@@ -368,7 +368,7 @@ static void parse_columns(parser *q, snap *sn) {
     const unsigned char *m = q->p + sn->col[PS_COL_M].off, *im = q->p + sn->col[PS_COL_IM].off;
     for (size_t r = 0; r < sn->count; r++) {
         ps_real mr = getreal(m + r * sizeof(ps_real)), ir = getreal(im + r * sizeof(ps_real));
-        if (!PS_ISFINITE(mr) || !(mr > 0) || !PS_ISFINITE(1 / mr) || !(1 / mr > 0)) {
+        if (!ps__mass_ok(mr)) {
             bad(q, PS_ERR_CORRUPT, "a mass is not finite and > 0");
             return;
         }
@@ -808,23 +808,23 @@ static ps_status load_arena(ps_world *w, const snap *sn) {
     if (extra && at > w->arena_size)
         return ps__fail(w, PS_ERR_CAPACITY, "no room in the arena for the snapshot's plugin "
                         "columns (raise def.arena_extra)");
-    /* the integrator (scratch, state) first: if it fails, nothing changed */
-    const ps_integrator_class *old_integ = w->integ;
+    /* validate-then-commit: the snapshot's columns, then the integrator (its scratch
+     * comes after them in the arena); if either fails, undo to the mark */
+    ps__mark mark = ps__mark_take(w);
     ps_status st = PS_OK;
-    if (sn->integ != w->integ && (st = ps_world_set_integrator(w, sn->integ->name)) != PS_OK)
-        return st;
-    for (uint32_t c = (uint32_t)w->ncols; c < sn->ncols; c++) {
+    for (uint32_t c = (uint32_t)w->ncols; c < sn->ncols && st == PS_OK; c++) {
         char name[PS_COLUMN_NAME];
         int idx;
         memcpy(name, sn->col[c].name, sn->col[c].nlen);
         name[sn->col[c].nlen] = '\0';
-        st = ps_world_add_column(w, name, sn->col[c].esize, &idx);
-        if (st != PS_OK) {
-            /* the integrator's state took the room: put the old integrator back */
-            if (w->integ != old_integ) ps_world_set_integrator(w, old_integ->name);
-            return ps__fail(w, PS_ERR_CAPACITY, "no room in the arena for the snapshot's plugin "
-                            "columns (raise def.arena_extra)");
-        }
+        if (ps_world_add_column(w, name, sn->col[c].esize, &idx) != PS_OK)
+            st = ps__fail(w, PS_ERR_CAPACITY, "no room in the arena for the snapshot's plugin "
+                          "columns (raise def.arena_extra)");
+    }
+    if (st == PS_OK && sn->integ != w->integ) st = ps_world_set_integrator(w, sn->integ->name);
+    if (st != PS_OK) {
+        ps__mark_undo(w, &mark);
+        return st;
     }
     /* commit */
     while (w->nsystems) ps_world_remove_system(w, w->order[w->nsystems - 1]);

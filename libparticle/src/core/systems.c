@@ -41,9 +41,12 @@ ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const voi
     s->seq = w->next_seq;
     if (cls->params_size) memcpy(s->params.bytes, def, cls->params_size);
     if (cls->create) {
+        /* a create that fails leaves nothing behind: the columns it added go too */
+        ps__mark mark = ps__mark_take(w);
         st = cls->create(s, w);
         if (st != PS_OK) {
             s->cls = NULL;
+            ps__mark_undo(w, &mark);
             return st;
         }
     }

@@ -408,8 +408,7 @@ static ps_status check_particle(ps_world *w, size_t i, const ps_vec3 *p, const p
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: position is not finite", i);
     if (v && !ps__vec_finite(v))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: velocity is not finite", i);
-    /* 1 / m must be finite too: a denormal mass would make the inverse mass infinite */
-    if (!PS_ISFINITE(m) || !(m > 0) || !PS_ISFINITE(1 / m) || !(1 / m > 0))
+    if (!ps__mass_ok(m))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: mass must be finite and > 0 (with "
                         "a finite, non-zero 1/m), got %g", i, PS_RV(m));
     return PS_OK;
@@ -528,42 +527,74 @@ ps_status ps_despawn_batch(ps_world *w, size_t n, const ps_id *ids) {
     return PS_OK;
 }
 
-ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass) {
-    size_t row;
+/* The per-particle setters, for one id or many, all or nothing: every id and every
+ * value is checked first (validate), then every row is written (commit, which cannot
+ * fail), so a refused call has changed nothing. *bad (may be NULL) gets the index of the
+ * first id or value refused. */
+enum { SET_MASS, SET_PINNED, SET_GROUPS };
+
+static ps_status set_rows(ps_world *w, size_t n, const ps_id *ids, int what, const ps_real *mass,
+                          int pinned, const uint32_t *groups, size_t *bad) {
     if (!w) return PS_ERR_INVALID_ARG;
-    if (!lookup(w, id, &row)) return stale(w, id);
-    if (!PS_ISFINITE(mass) || !(mass > 0) || !PS_ISFINITE(1 / mass) || !(1 / mass > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "mass must be finite and > 0 (with a finite, "
-                        "non-zero 1/m), got %g", PS_RV(mass));
-    W_M(w)[row] = mass;
-    if (W_IM(w)[row] != 0) W_IM(w)[row] = 1 / mass; /* pinned: stays 0 */
+    if (n == 0) return PS_OK;
+    if (!ids || (what == SET_MASS && !mass) || (what == SET_GROUPS && !groups))
+        return ps__fail(w, PS_ERR_INVALID_ARG, "ids or values are NULL");
+    for (size_t i = 0; i < n; i++) {
+        size_t row;
+        if (bad) *bad = i;
+        if (!lookup(w, ids[i], &row)) return stale(w, ids[i]);
+        if (what == SET_MASS && !ps__mass_ok(mass[i]))
+            return ps__fail(w, PS_ERR_INVALID_ARG, "mass must be finite and > 0 (with a finite, "
+                            "non-zero 1/m), got %g", PS_RV(mass[i]));
+    }
+    for (size_t i = 0; i < n; i++) {
+        size_t row = 0;
+        lookup(w, ids[i], &row);
+        switch (what) {
+        case SET_MASS:
+            W_M(w)[row] = mass[i];
+            if (W_IM(w)[row] != 0) W_IM(w)[row] = 1 / mass[i]; /* pinned: stays 0 */
+            break;
+        case SET_PINNED:
+            if (pinned) {
+                W_IM(w)[row] = 0;
+                memset(&W_V(w)[row], 0, sizeof(ps_vec3));
+            } else {
+                W_IM(w)[row] = 1 / W_M(w)[row];
+            }
+            break;
+        default:
+            W_GROUPS(w)[row] = groups[i];
+            break;
+        }
+    }
     return PS_OK;
 }
 
+ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass) {
+    return set_rows(w, 1, &id, SET_MASS, &mass, 0, NULL, NULL);
+}
 ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned) {
-    size_t row;
-    if (!w) return PS_ERR_INVALID_ARG;
-    if (!lookup(w, id, &row)) return stale(w, id);
-    if (pinned) {
-        W_IM(w)[row] = 0;
-        memset(&W_V(w)[row], 0, sizeof(ps_vec3));
-    } else {
-        W_IM(w)[row] = 1 / W_M(w)[row];
-    }
-    return PS_OK;
+    return set_rows(w, 1, &id, SET_PINNED, NULL, pinned, NULL, NULL);
+}
+ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups) {
+    return set_rows(w, 1, &id, SET_GROUPS, NULL, 0, &groups, NULL);
+}
+ps_status ps_set_mass_batch(ps_world *w, size_t n, const ps_id *ids, const ps_real *mass,
+                            size_t *bad) {
+    return set_rows(w, n, ids, SET_MASS, mass, 0, NULL, bad);
+}
+ps_status ps_set_pinned_batch(ps_world *w, size_t n, const ps_id *ids, int pinned, size_t *bad) {
+    return set_rows(w, n, ids, SET_PINNED, NULL, pinned, NULL, bad);
+}
+ps_status ps_set_groups_batch(ps_world *w, size_t n, const ps_id *ids, const uint32_t *groups,
+                              size_t *bad) {
+    return set_rows(w, n, ids, SET_GROUPS, NULL, 0, groups, bad);
 }
 
 int ps_pinned(const ps_world *w, ps_id id) {
     size_t row;
     return w && lookup(w, id, &row) && W_IM(w)[row] == 0;
-}
-
-ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups) {
-    size_t row;
-    if (!w) return PS_ERR_INVALID_ARG;
-    if (!lookup(w, id, &row)) return stale(w, id);
-    W_GROUPS(w)[row] = groups;
-    return PS_OK;
 }
 
 /* ---- columns ------------------------------------------------------------------ */
@@ -614,6 +645,22 @@ ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, i
     c->data = d;
     *out_index = w->ncols++;
     return PS_OK;
+}
+
+ps__mark ps__mark_take(const ps_world *w) {
+    ps__mark m;
+    m.ncols = w->ncols;
+    m.arena_used = w->arena_used;
+    return m;
+}
+
+void ps__mark_undo(ps_world *w, const ps__mark *m) {
+    while (w->ncols > m->ncols) {
+        ps_column *c = &w->cols[--w->ncols];
+        ps__free(w, c->data, w->cap * c->esize);
+        memset(c, 0, sizeof *c);
+    }
+    if (w->arena && w->arena_used > m->arena_used) ps__arena_rewind(w, m->arena_used);
 }
 
 void *ps_world_column(ps_world *w, int index) {
