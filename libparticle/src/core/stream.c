@@ -6,8 +6,9 @@
 #ifndef PS_NO_SNAPSHOT
 
 void ps_write_bytes(ps_writer *w, const void *p, size_t n) {
+    if (!w) return;
     if (w->buf) {
-        if (w->overflow || n > w->cap - w->len) {
+        if (w->overflow || n > w->cap - w->len || (n && !p)) { /* (NULL bytes: a failed write) */
             w->overflow = 1;
             w->len += n;
             return;
@@ -42,9 +43,13 @@ void ps_write_real(ps_writer *w, ps_real v) {
 }
 
 void ps_read_bytes(ps_reader *r, void *p, size_t n) {
-    if (r->error || n > r->len - r->pos) {
+    if (!r) {
+        if (p && n) memset(p, 0, n);
+        return;
+    }
+    if (r->error || n > r->len - r->pos || (n && !p)) {
         r->error = 1;
-        if (n) memset(p, 0, n);
+        if (n && p) memset(p, 0, n);
         return;
     }
     if (n) memcpy(p, r->buf + r->pos, n);

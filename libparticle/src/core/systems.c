@@ -69,6 +69,10 @@ ps_status ps_world_remove_system(ps_world *w, ps_system *s) {
     return PS_OK;
 }
 
+/* A system handle that names a system of a world: not NULL, not removed (a removed
+ * system's slot is zeroed: no class, no world). */
+static int live(const ps_system *s) { return s && s->cls && s->world; }
+
 size_t ps_world_system_count(const ps_world *w) { return w ? w->nsystems : 0; }
 
 ps_system *ps_world_system_at(ps_world *w, size_t index) {
@@ -79,10 +83,12 @@ const ps_system_class *ps_system_class_of(const ps_system *s) { return s ? s->cl
 ps_world *ps_system_world(const ps_system *s) { return s ? s->world : NULL; }
 const void *ps_system_params(const ps_system *s) { return s ? s->params.bytes : NULL; }
 void *ps_system_state(const ps_system *s) { return s ? s->state : NULL; }
-void ps_system_set_state(ps_system *s, void *state) { s->state = state; }
+void ps_system_set_state(ps_system *s, void *state) {
+    if (live(s)) s->state = state;
+}
 
 ps_status ps_system_set_params(ps_system *s, const void *def) {
-    if (!s || (!def && s->cls->params_size)) return PS_ERR_INVALID_ARG;
+    if (!live(s) || (!def && s->cls->params_size)) return PS_ERR_INVALID_ARG;
     char msg[PS_ERR_MAX - 32];
     msg[0] = '\0';
     ps_status st = s->cls->validate(def, msg, sizeof msg);
@@ -98,7 +104,7 @@ ps_status ps_system_set_params(ps_system *s, const void *def) {
 }
 
 ps_status ps_system_set_weight(ps_system *s, ps_real weight) {
-    if (!s) return PS_ERR_INVALID_ARG;
+    if (!live(s)) return PS_ERR_INVALID_ARG;
     if (!PS_ISFINITE(weight))
         return ps__fail(s->world, PS_ERR_INVALID_ARG, "%s: weight must be finite", s->cls->name);
     s->weight = weight;
@@ -107,10 +113,10 @@ ps_status ps_system_set_weight(ps_system *s, ps_real weight) {
 
 ps_real ps_system_weight(const ps_system *s) { return s ? s->weight : 0; }
 void ps_system_set_group(ps_system *s, uint32_t group) {
-    if (s) s->group = group;
+    if (live(s)) s->group = group;
 }
 uint32_t ps_system_group(const ps_system *s) { return s ? s->group : 0; }
 void ps_system_set_enabled(ps_system *s, int enabled) {
-    if (s) s->enabled = enabled ? 1 : 0;
+    if (live(s)) s->enabled = enabled ? 1 : 0;
 }
 int ps_system_enabled(const ps_system *s) { return s ? s->enabled : 0; }

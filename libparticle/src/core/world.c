@@ -601,13 +601,13 @@ int ps_pinned(const ps_world *w, ps_id id) {
 
 size_t ps_world_count(const ps_world *w) { return w ? w->count : 0; }
 size_t ps_world_capacity(const ps_world *w) { return w ? w->cap : 0; }
-ps_vec3 *ps_world_positions(ps_world *w) { return W_X(w); }
-ps_vec3 *ps_world_velocities(ps_world *w) { return W_V(w); }
-ps_vec3 *ps_world_forces(ps_world *w) { return W_F(w); }
-const ps_real *ps_world_masses(const ps_world *w) { return W_M(w); }
-const ps_real *ps_world_inv_masses(const ps_world *w) { return W_IM(w); }
-const uint32_t *ps_world_groups(const ps_world *w) { return W_GROUPS(w); }
-const ps_id *ps_world_ids(const ps_world *w) { return W_ID(w); }
+ps_vec3 *ps_world_positions(ps_world *w) { return w ? W_X(w) : NULL; }
+ps_vec3 *ps_world_velocities(ps_world *w) { return w ? W_V(w) : NULL; }
+ps_vec3 *ps_world_forces(ps_world *w) { return w ? W_F(w) : NULL; }
+const ps_real *ps_world_masses(const ps_world *w) { return w ? W_M(w) : NULL; }
+const ps_real *ps_world_inv_masses(const ps_world *w) { return w ? W_IM(w) : NULL; }
+const uint32_t *ps_world_groups(const ps_world *w) { return w ? W_GROUPS(w) : NULL; }
+const ps_id *ps_world_ids(const ps_world *w) { return w ? W_ID(w) : NULL; }
 
 ps_status ps_world_find_column(const ps_world *w, const char *name, int *out_index) {
     if (!w || !name || !out_index) return PS_ERR_INVALID_ARG;
@@ -673,6 +673,7 @@ void *ps_world_column(ps_world *w, int index) {
 static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
 uint64_t ps_world_random_u64(ps_world *w) {
+    if (!w) return 0;
     uint64_t *s = w->rng;
     uint64_t r = rotl(s[1] * 5u, 7) * 9u, t = s[1] << 17;
     s[2] ^= s[0];
@@ -685,6 +686,7 @@ uint64_t ps_world_random_u64(ps_world *w) {
 }
 
 ps_real ps_world_random_real(ps_world *w) {
+    if (!w) return 0;
 #ifdef PS_FLOAT
     return (ps_real)(ps_world_random_u64(w) >> 40) * (PS_R(1.0) / 16777216);
 #else
