@@ -395,6 +395,90 @@ TEST(refused_batch_setters_write_nothing) {
 }
 #endif
 
+/* ---- hooks that call back into the world (system.h: what a hook may call) ----------- */
+
+static ps_status hook_seen[8];
+static int hook_calls;
+static ps_system *hook_victim;
+
+static ps_status ok_validate(const void *def, char *msg, size_t n) {
+    (void)def, (void)msg, (void)n;
+    return PS_OK;
+}
+/* a force that tries to spawn (the columns would grow under the force pass), step, and
+ * change the integrator from inside its evaluation */
+static ps_status spawning_apply(ps_system *s, const ps_eval *e) {
+    (void)s;
+    ps_vec3 p = v3(0, 0, 0);
+    hook_seen[0] = ps_spawn(e->world, &p, NULL, 1, NULL);
+    hook_seen[1] = ps_world_step(e->world, 0.01, 1);
+    hook_seen[2] = ps_world_set_integrator(e->world, "rk4");
+    hook_seen[3] = ps_world_reserve(e->world, 4096);
+    hook_seen[4] = ps_world_compute_forces(e->world);
+    hook_calls++;
+    return PS_OK;
+}
+/* a post hook that removes a system later in the plan, and adds one */
+static ps_status removing_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
+    (void)s, (void)t, (void)h;
+    hook_seen[5] = ps_world_remove_system(w, hook_victim);
+    ps_gravity_def g = ps_gravity_def_default();
+    hook_seen[6] = ps_add_gravity(w, &g, NULL);
+    hook_calls++;
+    return PS_OK;
+}
+/* an emit hook may spawn */
+static ps_status emitting_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
+    (void)s, (void)t, (void)h;
+    ps_vec3 p = v3(0, 5, 0);
+    hook_seen[7] = ps_spawn(w, &p, NULL, 1, NULL);
+    return PS_OK;
+}
+static const ps_system_class spawning_class = {
+    .name = "test_spawning_force", .phase = PS_PHASE_FORCE, .validate = ok_validate,
+    .apply = spawning_apply};
+static const ps_system_class removing_class = {
+    .name = "test_removing_post", .phase = PS_PHASE_POST, .validate = ok_validate,
+    .run = removing_run};
+static const ps_system_class emitting_class = {
+    .name = "test_emitting", .phase = PS_PHASE_EMIT, .validate = ok_validate,
+    .run = emitting_run};
+
+TEST(hooks_calling_back_get_busy) {
+    ps_world_def d = ps_world_def_default();
+    d.capacity = 16;
+    ps_world *w = test_world(&d);
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    ps_vec3 p[4] = {v3(0, 1, 0), v3(1, 1, 0), v3(2, 1, 0), v3(3, 1, 0)};
+    CHECK_OK(ps_spawn_batch(w, 4, p, NULL, NULL, NULL, NULL));
+    ps_system *f = NULL, *post = NULL, *later = NULL;
+    CHECK_OK(ps_world_add_system(w, &spawning_class, NULL, &f));
+    CHECK_OK(ps_world_add_system(w, &removing_class, NULL, &post));
+    ps_drag_def dd = ps_drag_def_default();
+    CHECK_OK(ps_add_drag(w, &dd, &later));
+    hook_victim = later;
+    for (int i = 0; i < 8; i++) hook_seen[i] = PS_OK;
+    size_t cap = ps_world_capacity(w);
+    CHECK_OK(ps_world_step(w, 0.01, 2));
+    CHECK(hook_calls >= 3, "hooks ran %d times", hook_calls);
+    for (int i = 0; i < 7; i++)
+        CHECK(hook_seen[i] == PS_ERR_BUSY, "call %d from a hook: %s", i, ps_status_str(hook_seen[i]));
+    CHECK(ps_world_count(w) == 4, "a force hook spawned: %zu particles", ps_world_count(w));
+    CHECK(ps_world_capacity(w) == cap, "a force hook grew the columns");
+    CHECK(ps_world_system_count(w) == 3, "a post hook changed the systems");
+    CHECK(strcmp(ps_world_integrator(w), "verlet") == 0, "integrator changed");
+    CHECK(ps_world_steps(w) == 1, "one step");
+    /* the world is idle again: the same calls work */
+    CHECK_OK(ps_world_remove_system(w, f));
+    CHECK_OK(ps_world_remove_system(w, post));
+    CHECK_OK(ps_world_add_system(w, &emitting_class, NULL, NULL));
+    CHECK_OK(ps_world_step(w, 0.01, 1));
+    CHECK(hook_seen[7] == PS_OK, "an emit hook may spawn: %s", ps_status_str(hook_seen[7]));
+    CHECK(ps_world_count(w) == 5, "emitted: %zu", ps_world_count(w));
+    test_world_free(w);
+}
+
 int main(void) {
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
     RUN(snapshot_retired_slots_bomb);
@@ -413,5 +497,6 @@ int main(void) {
     RUN(refused_arena_load_leaves_no_column);
     RUN(refused_batch_setters_write_nothing);
 #endif
+    RUN(hooks_calling_back_get_busy);
     END();
 }

@@ -87,3 +87,120 @@ def test_refused_set_mass_writes_nothing():
     assert w.snapshot() == before
     w.set_mass(ids[:2], [2.0, 3.0])
     assert list(w.mass) == [2.0, 3.0, 2.5]
+
+
+# ---- threads: every read of the C world goes through the world's lock ------------------
+
+def test_reads_race_a_restore_in_another_thread():
+    """One thread restores (freeing the C world it replaces) while another reads every
+    property that touches C. Before the lock covered them, ASan reported a
+    heap-use-after-free in ps_world_count; here nothing may raise or crash, and each
+    read is a value one of the two states has (the reference: the two states' own
+    values, exact)."""
+    w = lp.World(substeps=2)
+    w.spawn(np.arange(30.0).reshape(10, 3))
+    a = w.snapshot()
+    w.step(0.01)
+    w.spawn([[1.0, 1.0, 1.0]])
+    b = w.snapshot()
+    allowed_len, allowed_steps = {10, 11}, {0, 1}
+    stop = threading.Event()
+    errors = []
+
+    def restorer():
+        try:
+            for k in range(300):
+                w.restore(a if k % 2 else b)
+        except BaseException as exc:  # noqa: B902
+            errors.append(exc)
+        finally:
+            stop.set()
+
+    def reader():
+        try:
+            for _ in range(20000):  # bounded, whatever the restorer does
+                if stop.is_set():
+                    break
+                assert len(w) in allowed_len
+                assert w.steps in allowed_steps
+                assert w.integrator == "verlet" and w.substeps == 2 and w.guard
+                assert w.capacity >= 10 and w.time >= 0.0
+                assert w.pos.shape[0] in allowed_len
+        except BaseException as exc:  # noqa: B902
+            errors.append(exc)
+
+    threads = [threading.Thread(target=restorer), threading.Thread(target=reader)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors, errors
+
+
+def test_the_c_world_needs_the_lock():
+    """The mechanism: World._w answers only to the thread holding the world's lock."""
+    w = lp.World()
+    with pytest.raises(RuntimeError, match="lock"):
+        w._w
+    with w._lock:
+        assert lib.ps_world_count(w._w) == 0
+
+
+# ---- PythonForce ---------------------------------------------------------------------
+
+def test_python_force_cannot_resize_its_force_array():
+    """fn gets a view of the buffer C reads n rows from: resizing it raises (numpy
+    refuses to resize an array that does not own its data) and the step is refused."""
+    w = lp.World()
+    w.spawn(np.zeros((50, 3)))
+
+    def fn(world, pos, vel, force):
+        force.resize((1, 3), refcheck=False)
+
+    w.add(lp.PythonForce(fn))
+    before = w.snapshot()
+    with pytest.raises(ValueError):
+        w.step(0.01)
+    assert w.snapshot() == before
+
+
+def test_python_force_cannot_write_the_world():
+    """world.pos = ... inside the callback is refused (BusyError) like every change."""
+    w = lp.World()
+    w.spawn(np.zeros((4, 3)))
+    calls = []
+
+    def fn(world, pos, vel, force):
+        calls.append(1)
+        world.pos = np.ones((4, 3))
+
+    w.add(lp.PythonForce(fn))
+    with pytest.raises(lp.BusyError):
+        w.step(0.01)
+    assert calls and (w.pos == 0).all()
+
+
+def _force(world, pos, vel, force):
+    force[:, 1] -= 1.0
+
+
+def test_python_force_snapshot_bytes_hold_no_address():
+    """The same world with a PythonForce saves to the same bytes in two processes (the
+    handle is the C system's state, not its params)."""
+    from conftest import run_python
+    code = ("import hashlib, numpy as np, libparticle as lp\n"
+            "w = lp.World(); w.spawn(np.zeros((3, 3)))\n"
+            "w.add(lp.PythonForce(lambda w, p, v, f: None)); w.step(0.01)\n"
+            "print(hashlib.sha256(w.snapshot()).hexdigest())\n")
+    first, second = run_python(code).strip(), run_python(code).strip()
+    assert first == second and len(first) == 64
+    w = lp.World()
+    w.spawn(np.zeros((3, 3)))
+    w.add(lp.PythonForce(_force))
+    w.step(0.01)
+    data = w.snapshot()
+    v = w.vel.copy()
+    w.step(0.01)
+    w.restore(data)  # the handle is bound again: the force still acts
+    w.step(0.01)
+    assert np.array_equal(w.vel[:, 1], v[:, 1] - 0.01)

@@ -289,7 +289,7 @@ def test_flock_rebinds_both_of_its_c_systems():
     fresh = lp.World()
     fresh.restore(data)
     for world, flock in ((w, f), (fresh, fresh.systems[0])):
-        ptrs = {int(lp.ffi.cast("uintptr_t", lp.lib.ps_world_system_at(world._w, i)))
+        ptrs = {int(lp.ffi.cast("uintptr_t", world._read(lambda cw: lp.lib.ps_world_system_at(cw, i))))
                 for i in range(2)}
         assert {int(lp.ffi.cast("uintptr_t", p)) for p in (flock._ptr, flock._post)} == ptrs
         flock.noise = 1.0  # full noise turns velocities at random
@@ -472,7 +472,7 @@ def _damaged(data):
 def _untouched(w):
     """Everything a refused restore must leave as it was."""
     return (world_view(w), w.systems, [(s._ptr, dict(s._params)) for s in w.systems],
-            w._w, w.snapshot())
+            w._cw, w.snapshot())
 
 
 def test_damaged_snapshots_are_refused_and_change_nothing():

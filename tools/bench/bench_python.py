@@ -43,7 +43,7 @@ def best(fn, repeat):
 
 def bench(n, steps, repeat, guard, dt=1e-3):
     w = make_world(n, guard)
-    cw = w._w
+    cw = w._cw  # the C world, without the lock: this benchmark has one thread
     step = w.step
     c_step = lib.ps_world_step
 
@@ -78,7 +78,7 @@ def overhead(calls=20000, repeat=5, dt=1e-3):
     """Microseconds per call of w.step and of the direct C call on an empty world: the
     Python layer's fixed cost, free of memory-bandwidth noise."""
     w = lp.World(integrator="symplectic_euler")
-    cw, step, c_step = w._w, w.step, lib.ps_world_step
+    cw, step, c_step = w._cw, w.step, lib.ps_world_step
 
     def py():
         for _ in range(calls):

@@ -20,7 +20,8 @@ typedef enum ps_status {
     PS_ERR_INTEGRATOR,
     PS_ERR_CALLBACK,
     PS_ERR_CORRUPT,
-    PS_ERR_NOT_FOUND
+    PS_ERR_NOT_FOUND,
+    PS_ERR_BUSY
 } ps_status;
 
 #define PS_STATUS_COUNT ...

@@ -15,9 +15,6 @@ void lp_heap_set_limit(lp_heap *h, size_t limit);
 long lp_live_blocks(void);
 long lp_live_bytes(void);
 
-typedef struct lp_python_force_def {
-    void *handle;
-} lp_python_force_def;
 const ps_system_class *lp_python_force_class(void);
 extern "Python+C" int lp_python_force_call(void *handle, ps_system *s, const ps_eval *e);
 void lp_eval_add_force(const ps_eval *e, const ps_vec3 *g);

@@ -1,44 +1,33 @@
 /* PythonForce: a force system whose apply() calls back into Python once per force
  * evaluation with the whole state. Not PS_SYSTEM_LOCAL, so the world always hands it
- * every row at once (and never chunks the integration while it is present). The def is
- * just the cffi handle of the Python object; everything else happens in
- * libparticle/systems.py (lp_python_force_call, an extern "Python+C" function). */
-
-typedef struct lp_python_force_def {
-    void *handle; /* ffi.new_handle(PythonForce object), kept alive by that object */
-} lp_python_force_def;
+ * every row at once (and never chunks the integration while it is present). It has no
+ * params: the cffi handle of the Python object (ffi.new_handle, kept alive by that
+ * object) is the system's state (ps_system_set_state), which snapshots do not hold, so
+ * a snapshot's bytes carry no address and are the same in every process. Everything
+ * else happens in libparticle/systems.py (lp_python_force_call, "Python+C"). */
 
 /* Defined by cffi (extern "Python+C" in the cdef): calls the Python object behind
  * handle; returns a ps_status (PS_ERR_CALLBACK if the Python function raised). */
 int lp_python_force_call(void *handle, ps_system *s, const ps_eval *e);
 
-static void lp_copy_msg(char *msg, size_t n, const char *text) {
-    size_t i = 0;
-    if (!msg || n == 0) return;
-    for (; text[i] && i + 1 < n; i++) msg[i] = text[i];
-    msg[i] = '\0';
-}
-
 static ps_status lp_python_force_validate(const void *def, char *msg, size_t n) {
-    const lp_python_force_def *d = (const lp_python_force_def *)def;
-    if (!d->handle) {
-        lp_copy_msg(msg, n, "handle of the Python object is NULL");
-        return PS_ERR_INVALID_ARG;
-    }
+    (void)def, (void)msg, (void)n;
     return PS_OK;
 }
 
 static ps_status lp_python_force_apply(ps_system *s, const ps_eval *e) {
-    const lp_python_force_def *d = (const lp_python_force_def *)ps_system_params(s);
+    void *handle = ps_system_state(s);
     if (e->n == 0) return PS_OK;
-    return (ps_status)lp_python_force_call(d->handle, s, e);
+    /* a system loaded from bytes whose Python object was not bound again */
+    if (!handle) return PS_ERR_CALLBACK;
+    return (ps_status)lp_python_force_call(handle, s, e);
 }
 
 static const ps_system_class lp_python_force_class_ = {
     .name = "python_force",
     .phase = PS_PHASE_FORCE,
     .flags = 0u, /* not local, not linear */
-    .params_size = sizeof(lp_python_force_def),
+    .params_size = 0,
     .validate = lp_python_force_validate,
     .apply = lp_python_force_apply,
 };

@@ -9,7 +9,8 @@
 
 See docs/python.md.
 """
-from ._core import (BUILT_WITH_GSL, GROUP_ALL, PRECISION, REAL, CallbackError, CapacityError,
+from ._core import (BUILT_WITH_GSL, GROUP_ALL, PRECISION, REAL, BusyError, CallbackError,
+                    CapacityError,
                     CorruptError, IntegratorError, InvalidArgumentError, NonFiniteError,
                     NotFoundError, OutOfMemoryError, ParticleError, StaleIdError,
                     UnsupportedError, check, ffi, lib)
@@ -22,7 +23,7 @@ __all__ = [
     "World", "System", "Param", "Gravity", "Drag", "Wind", "PythonForce",
     "ParticleError", "InvalidArgumentError", "StaleIdError", "CapacityError",
     "NonFiniteError", "OutOfMemoryError", "UnsupportedError", "IntegratorError",
-    "CallbackError", "CorruptError", "NotFoundError",
+    "CallbackError", "CorruptError", "NotFoundError", "BusyError",
     "INTEGRATORS", "GSL_INTEGRATORS", "GROUP_ALL", "HAVE_GSL", "BUILT_WITH_GSL", "PRECISION",
     "REAL",
     "check", "ffi", "lib",

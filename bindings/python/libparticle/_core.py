@@ -91,6 +91,11 @@ class NotFoundError(ParticleError, LookupError):
     """PS_ERR_NOT_FOUND: no such name (integrator, system class, column)."""
 
 
+class BusyError(ParticleError, RuntimeError):
+    """PS_ERR_BUSY: a call that changes the world, made from inside a step or force
+    evaluation (a PythonForce callback, a C hook): see system.h."""
+
+
 _BY_STATUS = {
     lib.PS_ERR_INVALID_ARG: InvalidArgumentError,
     lib.PS_ERR_STALE_ID: StaleIdError,
@@ -102,6 +107,7 @@ _BY_STATUS = {
     lib.PS_ERR_CALLBACK: CallbackError,
     lib.PS_ERR_CORRUPT: CorruptError,
     lib.PS_ERR_NOT_FOUND: NotFoundError,
+    lib.PS_ERR_BUSY: BusyError,
 }
 
 

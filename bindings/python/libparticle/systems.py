@@ -556,9 +556,10 @@ class PythonForce(System):
         return lib.lp_python_force_class()
 
     def _make_def(self, params):
-        d = ffi.new("lp_python_force_def *")
-        d.handle = self._handle
-        return d
+        return ffi.NULL  # no params: the handle is the C system's state (_on_attach)
+
+    def _on_attach(self):
+        lib.ps_system_set_state(self._ptr, self._handle)
 
     def _attach(self, world):
         if self._world is not None:
@@ -594,9 +595,7 @@ class PythonForce(System):
         handle = self.__dict__.get("_handle")
         if handle is None:
             handle = ffi.new_handle(self)
-        d = ffi.new("lp_python_force_def *")
-        d.handle = handle
-        check(lib.ps_system_set_params(ptrs[0], d), lib.ps_system_world(ptrs[0]))
+        lib.ps_system_set_state(ptrs[0], handle)
         out["_handle"] = handle
         return out
 
@@ -636,7 +635,10 @@ class PythonForce(System):
         else:
             f.fill(0)
         self.t = float(e.t)
-        self.fn(world, pos, vel, f)
+        # fn gets a view: it cannot resize or reallocate the buffer C reads n rows of
+        self.fn(world, pos, vel, f.view())
+        if f.shape != (n, 3) or f.dtype != REAL or not f.flags.c_contiguous:
+            raise RuntimeError("PythonForce: the force buffer changed shape during fn")
         lib.lp_eval_add_force(e, ffi.from_buffer("ps_vec3 *", f))
         return lib.PS_OK
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from . import _snapshot
 from . import systems as _systems
-from ._core import REAL, NonFiniteError, check, error_for, ffi, lib
+from ._core import REAL, BusyError, NonFiniteError, check, error_for, ffi, lib
 
 __all__ = ["World", "INTEGRATORS", "GSL_INTEGRATORS", "HAVE_GSL"]
 
@@ -168,19 +168,42 @@ class World:
             elif st == lib.PS_ERR_NOT_FOUND:
                 raise ValueError("unknown integrator %r" % integrator)
             raise error_for(st, message=msg)
-        self._owner = ffi.gc(out[0], lib.lp_world_delete)
-        self._w = self._owner.world
-        self._heap = self._owner.heap
         self._lock = threading.RLock()
+        self._owner = ffi.gc(out[0], lib.lp_world_delete)
+        self._cw = self._owner.world
+        self._heap = self._owner.heap
         self._busy = False
         self._systems = []
         self._rtol, self._atol = rtol, atol
 
     # ---- internals ------------------------------------------------------------------
+    # The one way to the C world: World._w, which only the thread holding the world's
+    # lock may read (a restore in another thread frees the C world it replaces). Every
+    # method and property that calls C takes the lock first; a forgotten one raises here
+    # instead of reading freed memory.
+    @property
+    def _w(self):
+        if not self._lock._is_owned():
+            raise RuntimeError("libparticle internal error: the C world used without the "
+                               "World's lock")
+        return self._cw
+
+    @_w.setter
+    def _w(self, value):
+        if not self._lock._is_owned():
+            raise RuntimeError("libparticle internal error: the C world replaced without "
+                               "the World's lock")
+        self._cw = value
+
+    def _read(self, fn):
+        """fn(C world) under the world's lock: how the getters below read C."""
+        with self._lock:
+            return fn(self._w)
+
     def _not_busy(self, what):
         if self._busy:
-            raise RuntimeError("%s is not allowed while the world is stepping or computing "
-                               "forces (inside a PythonForce callback)" % what)
+            raise BusyError("%s is not allowed while the world is stepping or computing "
+                            "forces (inside a PythonForce callback)" % what, "PS_ERR_BUSY")
 
     def _raise(self, st):
         w = self._w
@@ -235,6 +258,7 @@ class World:
 
     def _set_vec(self, getter, value, name):
         with self._lock:
+            self._not_busy("setting World.%s" % name)
             n = lib.ps_world_count(self._w)
             a = _real_array(value, name)
             try:
@@ -246,12 +270,12 @@ class World:
 
     # ---- particles ------------------------------------------------------------------
     def __len__(self):
-        return int(lib.ps_world_count(self._w))
+        return int(self._read(lib.ps_world_count))
 
     @property
     def capacity(self):
         """Rows reserved now (the world grows past it as needed)."""
-        return int(lib.ps_world_capacity(self._w))
+        return int(self._read(lib.ps_world_capacity))
 
     def reserve(self, capacity):
         """Reserves rows for at least `capacity` particles (columns move: old views
@@ -584,7 +608,7 @@ class World:
     @property
     def time(self):
         """Simulated time, s (settable)."""
-        return float(lib.ps_world_time(self._w))
+        return float(self._read(lib.ps_world_time))
 
     @time.setter
     def time(self, t):
@@ -596,12 +620,12 @@ class World:
     @property
     def steps(self):
         """Steps taken so far."""
-        return int(lib.ps_world_steps(self._w))
+        return int(self._read(lib.ps_world_steps))
 
     @property
     def integrator(self):
         """Name of the integrator (settable; "gsl:*" raises UnsupportedError without GSL)."""
-        return ffi.string(lib.ps_world_integrator(self._w)).decode("ascii")
+        return self._read(lambda w: ffi.string(lib.ps_world_integrator(w))).decode("ascii")
 
     @integrator.setter
     def integrator(self, name):
@@ -617,7 +641,7 @@ class World:
     @property
     def substeps(self):
         """Sub-steps of a step() called without substeps (settable, 1..1000000)."""
-        return int(lib.ps_world_substeps(self._w))
+        return int(self._read(lib.ps_world_substeps))
 
     @substeps.setter
     def substeps(self, n):
@@ -653,7 +677,7 @@ class World:
     @property
     def guard(self):
         """Refuse and roll back a step that would make the state non-finite."""
-        return bool(lib.ps_world_guard(self._w))
+        return bool(self._read(lib.ps_world_guard))
 
     @guard.setter
     def guard(self, on):

@@ -41,10 +41,11 @@ typedef enum ps_status {
     PS_ERR_INTEGRATOR,   /* the ODE solver failed */
     PS_ERR_CALLBACK,     /* a user callback (e.g. a Python force) reported an error */
     PS_ERR_CORRUPT,      /* snapshot bytes are damaged, truncated or of another version */
-    PS_ERR_NOT_FOUND     /* no such name (integrator, system class, column) */
+    PS_ERR_NOT_FOUND,    /* no such name (integrator, system class, column) */
+    PS_ERR_BUSY          /* called from a hook while the world is stepping (system.h) */
 } ps_status;
 
-#define PS_STATUS_COUNT 11
+#define PS_STATUS_COUNT 12
 
 /* Host allocator (sokol style): alloc must return memory aligned to `align` (a power
  * of two, at most 64) or NULL; free receives the size that was asked for. */

@@ -6,7 +6,7 @@
 static const char *const status_names[PS_STATUS_COUNT] = {
     "PS_OK",           "PS_ERR_INVALID_ARG", "PS_ERR_STALE_ID",   "PS_ERR_CAPACITY",
     "PS_ERR_NONFINITE", "PS_ERR_NOMEM",      "PS_ERR_UNSUPPORTED", "PS_ERR_INTEGRATOR",
-    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND"};
+    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND",  "PS_ERR_BUSY"};
 
 const char *ps_status_str(ps_status status) {
     if ((unsigned)status >= PS_STATUS_COUNT) return "PS_ERR_UNKNOWN";
@@ -14,6 +14,11 @@ const char *ps_status_str(ps_status status) {
 }
 
 size_t ps_real_bytes(void) { return sizeof(ps_real); }
+
+ps_status ps__busy(ps_world *w, const char *what) {
+    return ps__fail(w, PS_ERR_BUSY, "%s: not allowed while the world is %s (system.h: what a "
+                    "hook may call)", what, w->busy == PS__BUSY_EMIT ? "emitting" : "stepping");
+}
 
 typedef struct sink {
     char *out;

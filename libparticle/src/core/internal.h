@@ -168,6 +168,7 @@ struct ps_world {
 
     char err[PS_ERR_MAX];
     ps_id bad_id;
+    int busy;                /* PS__BUSY_*: which hooks are running (system.h) */
 
     uint64_t eval_id;        /* force evaluations so far (step.c): keys per-evaluation caches */
     ps_grid *grids;          /* neighbour grids of this world (src/spatial): shared builds */
@@ -188,6 +189,25 @@ typedef struct ps_rbox { ps_real v; } ps_rbox;
 ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...);
 void ps__clear_error(ps_world *w);
 size_t ps__format(char *out, size_t size, const char *fmt, ...);
+
+/* Hooks run while the world is busy (system.h, "What a hook may call"): during the
+ * sub-steps (begin, force, collide, post hooks; ps_world_compute_forces) nothing that
+ * changes the world's structure, settings or rows may run; during the emit phase
+ * spawning and despawning may (emitters do), the rest still not. A refused call answers
+ * PS_ERR_BUSY through ps__busy, which names it. */
+#define PS__BUSY_STEP 1
+#define PS__BUSY_EMIT 2
+ps_status ps__busy(ps_world *w, const char *what);
+/* the check at the top of a public call: refused in every busy state, or (rows) only
+ * during the sub-steps */
+#define PS__IDLE(w, what)                                  \
+    do {                                                   \
+        if ((w)->busy) return ps__busy((w), (what));       \
+    } while (0)
+#define PS__ROWS_IDLE(w, what)                                            \
+    do {                                                                  \
+        if ((w)->busy == PS__BUSY_STEP) return ps__busy((w), (what));     \
+    } while (0)
 
 /* memory.c */
 #ifndef PS_NO_HEAP

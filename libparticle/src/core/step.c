@@ -229,8 +229,7 @@ ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_
 }
 
 
-ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
-    if (!w) return PS_ERR_INVALID_ARG;
+static ps_status step_frame(ps_world *w, ps_real dt, int substeps) {
     if (!PS_ISFINITE(dt) || !(dt > 0))
         return ps__fail(w, PS_ERR_INVALID_ARG, "dt must be finite and > 0, got %g", PS_RV(dt));
     if (substeps < 0 || substeps > PS_MAX_SUBSTEPS)
@@ -291,11 +290,32 @@ ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
      * the start of the next. So the row count never changes inside the sub-steps (the
      * guard's backup above and the plugins' row caches assume it does not), and a
      * refused step leaves the world exactly as it was, emitters included. */
+    w->busy = PS__BUSY_EMIT;
     return run_phase(w, PS_PHASE_EMIT, t0, dt);
 }
 
+/* The hooks run with the world busy: what they may call is in system.h. */
+ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
+    if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_step");
+    w->busy = PS__BUSY_STEP;
+    ps_status st = step_frame(w, dt, substeps);
+    w->busy = 0;
+    return st;
+}
+
+static ps_status compute_forces(ps_world *w);
+
 ps_status ps_world_compute_forces(ps_world *w) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_compute_forces");
+    w->busy = PS__BUSY_STEP;
+    ps_status st = compute_forces(w);
+    w->busy = 0;
+    return st;
+}
+
+static ps_status compute_forces(ps_world *w) {
     if (!W_F(w))
         return ps__fail(w, PS_ERR_UNSUPPORTED, "a def.local_only world keeps no force column");
     plan(w);
@@ -327,6 +347,7 @@ ps_status ps_world_compute_forces(ps_world *w) {
 
 ps_status ps_world_set_integrator(ps_world *w, const char *name) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_set_integrator");
     if (!name) return ps__fail(w, PS_ERR_INVALID_ARG, "integrator name is NULL");
     const ps_integrator_class *ic = ps__find_integrator(name);
     if (!ic) {
@@ -355,6 +376,7 @@ const char *ps_world_integrator(const ps_world *w) { return w ? w->integ_name : 
 
 ps_status ps_world_set_tolerances(ps_world *w, ps_real rtol, ps_real atol) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_set_tolerances");
     if (!PS_ISFINITE(rtol) || !PS_ISFINITE(atol) || rtol < 0 || atol < 0)
         return ps__fail(w, PS_ERR_INVALID_ARG, "rtol and atol must be finite and >= 0");
     w->rtol = rtol;
@@ -364,6 +386,7 @@ ps_status ps_world_set_tolerances(ps_world *w, ps_real rtol, ps_real atol) {
 
 ps_status ps_world_set_substeps(ps_world *w, int substeps) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_set_substeps");
     if (substeps < 1 || substeps > PS_MAX_SUBSTEPS)
         return ps__fail(w, PS_ERR_INVALID_ARG, "substeps must be in [1, %d], got %d",
                         PS_MAX_SUBSTEPS, substeps);
@@ -378,6 +401,7 @@ ps_id ps_world_bad_id(const ps_world *w) { return w ? w->bad_id : PS_NULL_ID; }
 
 ps_status ps_world_set_time(ps_world *w, ps_real t) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_set_time");
     if (!PS_ISFINITE(t)) return ps__fail(w, PS_ERR_INVALID_ARG, "time must be finite");
     w->time = t;
     return PS_OK;

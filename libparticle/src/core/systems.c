@@ -5,6 +5,7 @@
 ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const void *def,
                               ps_system **out) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_add_system");
     if (!cls || !cls->name || !cls->validate || (unsigned)cls->phase >= PS_PHASE_COUNT)
         return ps__fail(w, PS_ERR_INVALID_ARG, "system class is incomplete (name, phase, validate)");
     if (cls->params_size > PS_PARAMS_MAX)
@@ -58,6 +59,7 @@ ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const voi
 
 ps_status ps_world_remove_system(ps_world *w, ps_system *s) {
     if (!w || !s) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_remove_system");
     size_t i;
     for (i = 0; i < w->nsystems; i++)
         if (w->order[i] == s) break;
@@ -89,6 +91,7 @@ void ps_system_set_state(ps_system *s, void *state) {
 
 ps_status ps_system_set_params(ps_system *s, const void *def) {
     if (!live(s) || (!def && s->cls->params_size)) return PS_ERR_INVALID_ARG;
+    PS__IDLE(s->world, "ps_system_set_params");
     char msg[PS_ERR_MAX - 32];
     msg[0] = '\0';
     ps_status st = s->cls->validate(def, msg, sizeof msg);
@@ -105,6 +108,7 @@ ps_status ps_system_set_params(ps_system *s, const void *def) {
 
 ps_status ps_system_set_weight(ps_system *s, ps_real weight) {
     if (!live(s)) return PS_ERR_INVALID_ARG;
+    PS__IDLE(s->world, "ps_system_set_weight");
     if (!PS_ISFINITE(weight))
         return ps__fail(s->world, PS_ERR_INVALID_ARG, "%s: weight must be finite", s->cls->name);
     s->weight = weight;

@@ -279,6 +279,7 @@ ps_status ps__ensure_scratch(ps_world *w, const ps_integrator_class *ic) {
 
 ps_status ps_world_set_guard(ps_world *w, int on) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_set_guard");
     on = on ? 1 : 0;
     if (on && !w->scr.bx) {
         ps_vec3 *bx = (ps_vec3 *)ps__alloc(w, w->cap * sizeof(ps_vec3));
@@ -300,6 +301,7 @@ int ps_world_guard(const ps_world *w) { return w ? w->guard : 0; }
 
 ps_status ps_world_reserve(ps_world *w, size_t capacity) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__ROWS_IDLE(w, "ps_world_reserve");
     if (capacity <= w->cap) return PS_OK;
     if (capacity > 0x7FFFFFFFu)
         return ps__fail(w, PS_ERR_CAPACITY, "capacity %zu is above the limit 2^31-1", capacity);
@@ -417,6 +419,7 @@ static ps_status check_particle(ps_world *w, size_t i, const ps_vec3 *p, const p
 ps_status ps_spawn_batch(ps_world *w, size_t n, const ps_vec3 *pos, const ps_vec3 *vel,
                          const ps_real *mass, const uint32_t *groups, ps_id *out_ids) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__ROWS_IDLE(w, "ps_spawn_batch");
     if (n == 0) return PS_OK;
     if (!pos) return ps__fail(w, PS_ERR_INVALID_ARG, "positions are NULL");
     for (size_t i = 0; i < n; i++) {
@@ -490,6 +493,7 @@ static void remove_row(ps_world *w, size_t row) {
 
 ps_status ps_despawn(ps_world *w, ps_id id) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__ROWS_IDLE(w, "ps_despawn");
     size_t row;
     if (!lookup(w, id, &row)) return stale(w, id);
     remove_row(w, row);
@@ -498,6 +502,7 @@ ps_status ps_despawn(ps_world *w, ps_id id) {
 
 ps_status ps_despawn_batch(ps_world *w, size_t n, const ps_id *ids) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__ROWS_IDLE(w, "ps_despawn_batch");
     if (n == 0) return PS_OK;
     if (!ids) return ps__fail(w, PS_ERR_INVALID_ARG, "ids are NULL");
     size_t i, row = 0;
@@ -536,6 +541,7 @@ enum { SET_MASS, SET_PINNED, SET_GROUPS };
 static ps_status set_rows(ps_world *w, size_t n, const ps_id *ids, int what, const ps_real *mass,
                           int pinned, const uint32_t *groups, size_t *bad) {
     if (!w) return PS_ERR_INVALID_ARG;
+    PS__ROWS_IDLE(w, "a per-particle setter");
     if (n == 0) return PS_OK;
     if (!ids || (what == SET_MASS && !mass) || (what == SET_GROUPS && !groups))
         return ps__fail(w, PS_ERR_INVALID_ARG, "ids or values are NULL");
@@ -618,6 +624,7 @@ ps_status ps_world_find_column(const ps_world *w, const char *name, int *out_ind
 
 ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, int *out_index) {
     if (!w || !name || !out_index) return PS_ERR_INVALID_ARG;
+    PS__IDLE(w, "ps_world_add_column");
     size_t len = strlen(name);
     if (len == 0 || len >= PS_COLUMN_NAME)
         return ps__fail(w, PS_ERR_INVALID_ARG, "column name must have 1 to %d characters",
