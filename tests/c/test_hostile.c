@@ -361,38 +361,6 @@ TEST(refused_arena_load_leaves_no_column) {
     CHECK(loaded && refused > 2, "loaded %d after %d refusals", loaded, refused);
 }
 
-/* A batch setter with one bad value (a denormal mass: 1/m is infinite) refuses the whole
- * batch before writing any row. */
-TEST(refused_batch_setters_write_nothing) {
-    ps_world_def d = ps_world_def_default();
-    d.capacity = 8;
-    ps_world *w = NULL;
-    CHECK_OK(ps_world_create(&d, &w));
-    if (!w) return;
-    ps_vec3 pos[3] = {v3(0, 0, 0), v3(1, 0, 0), v3(2, 0, 0)};
-    ps_id ids[3];
-    CHECK_OK(ps_spawn_batch(w, 3, pos, NULL, NULL, NULL, ids));
-    size_t bn = save(w, snap_b), bad = 99;
-#ifdef PS_FLOAT
-    const ps_real denormal = (ps_real)1e-40f;
-#else
-    const ps_real denormal = (ps_real)1e-310;
-#endif
-    ps_real m[2] = {2, denormal};
-    CHECK_STATUS(ps_set_mass_batch(w, 2, ids, m, &bad), PS_ERR_INVALID_ARG);
-    CHECK(bad == 1, "bad %zu", bad);
-    CHECK(unchanged(w, snap_b, bn), "a refused ps_set_mass_batch wrote a mass");
-    ps_id mixed[2] = {ids[0], ids[2] + ((ps_id)1 << 32)};
-    uint32_t g[2] = {4, 4};
-    CHECK_STATUS(ps_set_groups_batch(w, 2, mixed, g, &bad), PS_ERR_STALE_ID);
-    CHECK_STATUS(ps_set_pinned_batch(w, 2, mixed, 1, &bad), PS_ERR_STALE_ID);
-    CHECK(bad == 1, "bad %zu", bad);
-    CHECK(unchanged(w, snap_b, bn), "a refused batch setter changed the world");
-    m[1] = 3;
-    CHECK_OK(ps_set_mass_batch(w, 2, ids, m, NULL));
-    CHECK(ps_world_masses(w)[1] == 3, "committed");
-    ps_world_destroy(w);
-}
 #endif
 
 /* ---- hooks that call back into the world (system.h: what a hook may call) ----------- */
@@ -495,7 +463,6 @@ int main(void) {
 #endif
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
     RUN(refused_arena_load_leaves_no_column);
-    RUN(refused_batch_setters_write_nothing);
 #endif
     RUN(hooks_calling_back_get_busy);
     END();

@@ -35,9 +35,6 @@ static void null_everything(void) {
     BAD(ps_set_pinned(NULL, 1, 1));
     CHECK(ps_pinned(NULL, 1) == 0, "pinned");
     BAD(ps_set_groups(NULL, 1, 1));
-    BAD(ps_set_mass_batch(NULL, 1, NULL, NULL, NULL));
-    BAD(ps_set_pinned_batch(NULL, 1, NULL, 1, NULL));
-    BAD(ps_set_groups_batch(NULL, 1, NULL, NULL, NULL));
     CHECK(ps_world_count(NULL) == 0 && ps_world_capacity(NULL) == 0, "count");
     CHECK(ps_world_positions(NULL) == NULL, "positions");
     CHECK(ps_world_velocities(NULL) == NULL, "velocities");
@@ -194,9 +191,6 @@ static void null_arguments(ps_world *w) {
     BAD(ps_spawn_batch(w, 2, NULL, NULL, NULL, NULL, NULL));
     BAD(ps_despawn_batch(w, 2, NULL));
     BAD(ps_row(w, 1, NULL));
-    BAD(ps_set_mass_batch(w, 2, NULL, NULL, NULL));
-    BAD(ps_set_pinned_batch(w, 2, NULL, 1, NULL));
-    BAD(ps_set_groups_batch(w, 2, NULL, NULL, NULL));
     BAD(ps_world_add_column(w, NULL, 8, &idx));
     BAD(ps_world_add_column(w, "x", 8, NULL));
     BAD(ps_world_find_column(w, NULL, &idx));

@@ -27,18 +27,20 @@
  *   - always allowed: every read (ps_world_count, the column getters, ps_alive,
  *     ps_row, ps_world_time, ps_world_find_column, ps_world_column, the grid queries,
  *     energies, the state hash, ps_world_last_error, the system getters), the random
- *     stream, ps_world_alloc / ps_world_free, and the system's own state; a force hook
+ *     stream, ps_world_alloc / ps_world_free, the system's own state; a force hook
  *     writes only e->f of its rows, a collide or post hook only positions, velocities
- *     and its plugin columns;
+ *     and its plugin columns. Also allowed, though they make the result depend on the
+ *     order of the hooks (they take effect at once): the per-particle setters
+ *     (ps_set_mass, ps_set_pinned, ps_set_groups), ps_world_set_time, _set_substeps
+ *     (from the next step), _set_tolerances, ps_system_set_weight, _set_group,
+ *     _set_enabled (from the next step's plan);
  *   - from an emit hook (PS_PHASE_EMIT) also: ps_spawn, ps_spawn_batch, ps_despawn,
- *     ps_despawn_batch, ps_world_reserve and the per-particle setters (ps_set_mass,
- *     ps_set_pinned, ps_set_groups and their batch forms);
- *   - refused with PS_ERR_BUSY from any hook (and nothing changes): ps_world_step,
+ *     ps_despawn_batch, ps_world_reserve;
+ *   - refused with PS_ERR_BUSY from any hook, and nothing changes: ps_world_step,
  *     ps_world_compute_forces, ps_world_add_system, ps_world_remove_system,
- *     ps_system_set_params, ps_system_set_weight, ps_world_add_column, ps_world_save,
- *     ps_world_save_size (0), ps_world_load*, ps_world_set_integrator, _set_guard,
- *     _set_substeps, _set_tolerances, _set_time, and -- except from an emit hook --
- *     the spawn, despawn, reserve and setter calls above.
+ *     ps_system_set_params, ps_world_add_column, ps_world_save, ps_world_save_size (0),
+ *     ps_world_load*, ps_world_set_integrator, ps_world_set_guard, and -- except from an
+ *     emit hook -- the spawn, despawn and reserve calls above.
  * ps_world_destroy must never be called from a hook. */
 #ifndef PARTICLE_SYSTEM_H
 #define PARTICLE_SYSTEM_H

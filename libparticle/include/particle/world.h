@@ -89,13 +89,6 @@ ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass);     /* finite, > 0 *
 ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned);     /* pinning zeroes the velocity */
 int ps_pinned(const ps_world *w, ps_id id);                     /* 1 if live and pinned */
 ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups);
-/* The same for n ids, all or nothing: every id and value is checked before any row
- * changes. *bad (may be NULL) gets the index of the id or value refused. */
-ps_status ps_set_mass_batch(ps_world *w, size_t n, const ps_id *ids, const ps_real *mass,
-                            size_t *bad);
-ps_status ps_set_pinned_batch(ps_world *w, size_t n, const ps_id *ids, int pinned, size_t *bad);
-ps_status ps_set_groups_batch(ps_world *w, size_t n, const ps_id *ids, const uint32_t *groups,
-                              size_t *bad);
 
 size_t ps_world_count(const ps_world *w);
 size_t ps_world_capacity(const ps_world *w);

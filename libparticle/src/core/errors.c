@@ -15,9 +15,10 @@ const char *ps_status_str(ps_status status) {
 
 size_t ps_real_bytes(void) { return sizeof(ps_real); }
 
-ps_status ps__busy(ps_world *w, const char *what) {
-    return ps__fail(w, PS_ERR_BUSY, "%s: not allowed while the world is %s (system.h: what a "
-                    "hook may call)", what, w->busy == PS__BUSY_EMIT ? "emitting" : "stepping");
+ps_status ps__enter(ps_world *w, int allow) {
+    if (!w) return PS_ERR_INVALID_ARG;
+    if (w->busy > allow) return ps__fail(w, PS_ERR_BUSY, "busy: not from a hook");
+    return PS_OK;
 }
 
 typedef struct sink {

@@ -195,18 +195,17 @@ size_t ps__format(char *out, size_t size, const char *fmt, ...);
  * changes the world's structure, settings or rows may run; during the emit phase
  * spawning and despawning may (emitters do), the rest still not. A refused call answers
  * PS_ERR_BUSY through ps__busy, which names it. */
-#define PS__BUSY_STEP 1
-#define PS__BUSY_EMIT 2
-ps_status ps__busy(ps_world *w, const char *what);
-/* the check at the top of a public call: refused in every busy state, or (rows) only
- * during the sub-steps */
-#define PS__IDLE(w, what)                                  \
-    do {                                                   \
-        if ((w)->busy) return ps__busy((w), (what));       \
-    } while (0)
-#define PS__ROWS_IDLE(w, what)                                            \
-    do {                                                                  \
-        if ((w)->busy == PS__BUSY_STEP) return ps__busy((w), (what));     \
+#define PS__BUSY_EMIT 1
+#define PS__BUSY_STEP 2
+/* The check at the top of a public call: PS_ERR_INVALID_ARG for a NULL world,
+ * PS_ERR_BUSY if hooks are running that `allow` (0: none, PS__BUSY_EMIT: emit hooks
+ * may make this call) does not cover; else PS_OK. One out-of-line call per site: the
+ * firmware build's code size counts every byte. */
+ps_status ps__enter(ps_world *w, int allow);
+#define PS__ENTER(w, allow)                                 \
+    do {                                                    \
+        ps_status enter_ = ps__enter((w), (allow));         \
+        if (enter_ != PS_OK) return enter_;                 \
     } while (0)
 
 /* memory.c */
@@ -237,7 +236,12 @@ typedef struct ps__mark {
     int ncols;
     size_t arena_used;
 } ps__mark;
-ps__mark ps__mark_take(const ps_world *w);
+static inline ps__mark ps__mark_take(const ps_world *w) {
+    ps__mark m;
+    m.ncols = w->ncols;
+    m.arena_used = w->arena_used;
+    return m;
+}
 void ps__mark_undo(ps_world *w, const ps__mark *m);
 
 /* registry.c */

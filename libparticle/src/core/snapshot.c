@@ -197,10 +197,7 @@ static ps_status write_payload(ps_world *w, ps_writer *o) {
 
 size_t ps_world_save_size(ps_world *w) {
     if (!w) return 0;
-    if (w->busy) {
-        ps__busy(w, "ps_world_save_size");
-        return 0;
-    }
+    if (ps__enter(w, 0) != PS_OK) return 0;
     if (check_saveable(w) != PS_OK) return 0;
     ps_writer o = {NULL, 0, 0, 0};
     if (write_payload(w, &o) != PS_OK) return 0;
@@ -210,7 +207,7 @@ size_t ps_world_save_size(ps_world *w) {
 ps_status ps_world_save(ps_world *w, void *buf, size_t cap, size_t *out_len) {
     if (!w) return PS_ERR_INVALID_ARG;
     if (out_len) *out_len = 0;
-    PS__IDLE(w, "ps_world_save");
+    PS__ENTER(w, 0);
     ps_status st = check_saveable(w);
     if (st != PS_OK) return st;
     ps_writer cnt = {NULL, 0, 0, 0};
@@ -853,8 +850,7 @@ static ps_status load_arena(ps_world *w, const snap *sn) {
 ps_status ps_world_load_limit(ps_world *w, const void *buf, size_t len,
                               const ps_system_class *const *classes, size_t nclasses,
                               size_t max_bytes) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_load");
+    PS__ENTER(w, 0);
     if (!buf && len) return ps__fail(w, PS_ERR_INVALID_ARG, "snapshot bytes are NULL");
     if (!classes && nclasses) return ps__fail(w, PS_ERR_INVALID_ARG, "class list is NULL");
     if (!buf) return ps__fail(w, PS_ERR_CORRUPT, "snapshot rejected: empty");

@@ -296,8 +296,7 @@ static ps_status step_frame(ps_world *w, ps_real dt, int substeps) {
 
 /* The hooks run with the world busy: what they may call is in system.h. */
 ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_step");
+    PS__ENTER(w, 0);
     w->busy = PS__BUSY_STEP;
     ps_status st = step_frame(w, dt, substeps);
     w->busy = 0;
@@ -307,8 +306,7 @@ ps_status ps_world_step(ps_world *w, ps_real dt, int substeps) {
 static ps_status compute_forces(ps_world *w);
 
 ps_status ps_world_compute_forces(ps_world *w) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_compute_forces");
+    PS__ENTER(w, 0);
     w->busy = PS__BUSY_STEP;
     ps_status st = compute_forces(w);
     w->busy = 0;
@@ -346,8 +344,7 @@ static ps_status compute_forces(ps_world *w) {
 /* ---- settings ------------------------------------------------------------------ */
 
 ps_status ps_world_set_integrator(ps_world *w, const char *name) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_set_integrator");
+    PS__ENTER(w, 0);
     if (!name) return ps__fail(w, PS_ERR_INVALID_ARG, "integrator name is NULL");
     const ps_integrator_class *ic = ps__find_integrator(name);
     if (!ic) {
@@ -376,7 +373,6 @@ const char *ps_world_integrator(const ps_world *w) { return w ? w->integ_name : 
 
 ps_status ps_world_set_tolerances(ps_world *w, ps_real rtol, ps_real atol) {
     if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_set_tolerances");
     if (!PS_ISFINITE(rtol) || !PS_ISFINITE(atol) || rtol < 0 || atol < 0)
         return ps__fail(w, PS_ERR_INVALID_ARG, "rtol and atol must be finite and >= 0");
     w->rtol = rtol;
@@ -386,7 +382,6 @@ ps_status ps_world_set_tolerances(ps_world *w, ps_real rtol, ps_real atol) {
 
 ps_status ps_world_set_substeps(ps_world *w, int substeps) {
     if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_set_substeps");
     if (substeps < 1 || substeps > PS_MAX_SUBSTEPS)
         return ps__fail(w, PS_ERR_INVALID_ARG, "substeps must be in [1, %d], got %d",
                         PS_MAX_SUBSTEPS, substeps);
@@ -401,7 +396,6 @@ ps_id ps_world_bad_id(const ps_world *w) { return w ? w->bad_id : PS_NULL_ID; }
 
 ps_status ps_world_set_time(ps_world *w, ps_real t) {
     if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_set_time");
     if (!PS_ISFINITE(t)) return ps__fail(w, PS_ERR_INVALID_ARG, "time must be finite");
     w->time = t;
     return PS_OK;

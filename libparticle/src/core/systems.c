@@ -4,8 +4,7 @@
 
 ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const void *def,
                               ps_system **out) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_add_system");
+    PS__ENTER(w, 0);
     if (!cls || !cls->name || !cls->validate || (unsigned)cls->phase >= PS_PHASE_COUNT)
         return ps__fail(w, PS_ERR_INVALID_ARG, "system class is incomplete (name, phase, validate)");
     if (cls->params_size > PS_PARAMS_MAX)
@@ -59,7 +58,7 @@ ps_status ps_world_add_system(ps_world *w, const ps_system_class *cls, const voi
 
 ps_status ps_world_remove_system(ps_world *w, ps_system *s) {
     if (!w || !s) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_remove_system");
+    PS__ENTER(w, 0);
     size_t i;
     for (i = 0; i < w->nsystems; i++)
         if (w->order[i] == s) break;
@@ -86,12 +85,12 @@ ps_world *ps_system_world(const ps_system *s) { return s ? s->world : NULL; }
 const void *ps_system_params(const ps_system *s) { return s ? s->params.bytes : NULL; }
 void *ps_system_state(const ps_system *s) { return s ? s->state : NULL; }
 void ps_system_set_state(ps_system *s, void *state) {
-    if (live(s)) s->state = state;
+    if (s) s->state = state; /* (a removed system's slot is zeroed when reused) */
 }
 
 ps_status ps_system_set_params(ps_system *s, const void *def) {
     if (!live(s) || (!def && s->cls->params_size)) return PS_ERR_INVALID_ARG;
-    PS__IDLE(s->world, "ps_system_set_params");
+    PS__ENTER(s->world, 0);
     char msg[PS_ERR_MAX - 32];
     msg[0] = '\0';
     ps_status st = s->cls->validate(def, msg, sizeof msg);
@@ -108,7 +107,6 @@ ps_status ps_system_set_params(ps_system *s, const void *def) {
 
 ps_status ps_system_set_weight(ps_system *s, ps_real weight) {
     if (!live(s)) return PS_ERR_INVALID_ARG;
-    PS__IDLE(s->world, "ps_system_set_weight");
     if (!PS_ISFINITE(weight))
         return ps__fail(s->world, PS_ERR_INVALID_ARG, "%s: weight must be finite", s->cls->name);
     s->weight = weight;
@@ -117,10 +115,10 @@ ps_status ps_system_set_weight(ps_system *s, ps_real weight) {
 
 ps_real ps_system_weight(const ps_system *s) { return s ? s->weight : 0; }
 void ps_system_set_group(ps_system *s, uint32_t group) {
-    if (live(s)) s->group = group;
+    if (s) s->group = group;
 }
 uint32_t ps_system_group(const ps_system *s) { return s ? s->group : 0; }
 void ps_system_set_enabled(ps_system *s, int enabled) {
-    if (live(s)) s->enabled = enabled ? 1 : 0;
+    if (s) s->enabled = enabled ? 1 : 0;
 }
 int ps_system_enabled(const ps_system *s) { return s ? s->enabled : 0; }

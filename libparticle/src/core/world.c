@@ -149,6 +149,17 @@ static void init_fields(ps_world *w, const ps_world_def *def, const ps_integrato
     }
 }
 
+/* After setup: the fields, the integrator's scratch, the guard's backup. */
+static ps_status finish(ps_world *w, const ps_world_def *def, const ps_integrator_class *ic) {
+    init_fields(w, def, ic);
+    ps_status st = ps__ensure_scratch(w, ic);
+    if (st == PS_OK && w->guard) {
+        w->guard = 0;
+        st = ps_world_set_guard(w, 1);
+    }
+    return st;
+}
+
 ps_status ps_world_create(const ps_world_def *def, ps_world **out) {
     char msg[PS_ERR_MAX];
     const ps_integrator_class *ic;
@@ -172,12 +183,7 @@ ps_status ps_world_create(const ps_world_def *def, ps_world **out) {
         a.free(w, sizeof(ps_world), a.ctx);
         return st;
     }
-    init_fields(w, def, ic);
-    st = ps__ensure_scratch(w, ic);
-    if (st == PS_OK && w->guard) {
-        w->guard = 0;
-        st = ps_world_set_guard(w, 1);
-    }
+    st = finish(w, def, ic);
     if (st == PS_OK && ic->init) st = ic->init(w, w->cap, &w->integ_state);
     {
         if (st != PS_OK) {
@@ -212,12 +218,7 @@ ps_status ps_world_init(void *buffer, size_t bytes, const ps_world_def *def, ps_
     w->arena_used = ps__align_up(sizeof(ps_world), 64);
     st = setup(w, def);
     if (st != PS_OK) { ps__arena_unpoison(w); return PS_ERR_CAPACITY; }
-    init_fields(w, def, ic);
-    st = ps__ensure_scratch(w, ic);
-    if (st == PS_OK && w->guard) {
-        w->guard = 0;
-        st = ps_world_set_guard(w, 1);
-    }
+    st = finish(w, def, ic);
     if (st != PS_OK) { ps__arena_unpoison(w); return PS_ERR_CAPACITY; }
     if (ic->init && (st = ic->init(w, w->cap, &w->integ_state)) != PS_OK) {
         ps__arena_unpoison(w);
@@ -278,8 +279,7 @@ ps_status ps__ensure_scratch(ps_world *w, const ps_integrator_class *ic) {
 }
 
 ps_status ps_world_set_guard(ps_world *w, int on) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_set_guard");
+    PS__ENTER(w, 0);
     on = on ? 1 : 0;
     if (on && !w->scr.bx) {
         ps_vec3 *bx = (ps_vec3 *)ps__alloc(w, w->cap * sizeof(ps_vec3));
@@ -300,8 +300,7 @@ ps_status ps_world_set_guard(ps_world *w, int on) {
 int ps_world_guard(const ps_world *w) { return w ? w->guard : 0; }
 
 ps_status ps_world_reserve(ps_world *w, size_t capacity) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__ROWS_IDLE(w, "ps_world_reserve");
+    PS__ENTER(w, PS__BUSY_EMIT);
     if (capacity <= w->cap) return PS_OK;
     if (capacity > 0x7FFFFFFFu)
         return ps__fail(w, PS_ERR_CAPACITY, "capacity %zu is above the limit 2^31-1", capacity);
@@ -404,22 +403,25 @@ static ps_status make_room(ps_world *w, size_t n) {
     return ps_world_reserve(w, cap);
 }
 
+/* (one message for spawn and ps_set_mass_batch: i is the index in the batch) */
+static ps_status bad_mass(ps_world *w, size_t i, ps_real m) {
+    return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: mass must be finite and > 0 (with a "
+                    "finite, non-zero 1/m), got %g", i, PS_RV(m));
+}
+
 static ps_status check_particle(ps_world *w, size_t i, const ps_vec3 *p, const ps_vec3 *v,
                                 ps_real m) {
     if (!ps__vec_finite(p))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: position is not finite", i);
     if (v && !ps__vec_finite(v))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: velocity is not finite", i);
-    if (!ps__mass_ok(m))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: mass must be finite and > 0 (with "
-                        "a finite, non-zero 1/m), got %g", i, PS_RV(m));
+    if (!ps__mass_ok(m)) return bad_mass(w, i, m);
     return PS_OK;
 }
 
 ps_status ps_spawn_batch(ps_world *w, size_t n, const ps_vec3 *pos, const ps_vec3 *vel,
                          const ps_real *mass, const uint32_t *groups, ps_id *out_ids) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__ROWS_IDLE(w, "ps_spawn_batch");
+    PS__ENTER(w, PS__BUSY_EMIT);
     if (n == 0) return PS_OK;
     if (!pos) return ps__fail(w, PS_ERR_INVALID_ARG, "positions are NULL");
     for (size_t i = 0; i < n; i++) {
@@ -491,18 +493,10 @@ static void remove_row(ps_world *w, size_t row) {
     w->nfree++;
 }
 
-ps_status ps_despawn(ps_world *w, ps_id id) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__ROWS_IDLE(w, "ps_despawn");
-    size_t row;
-    if (!lookup(w, id, &row)) return stale(w, id);
-    remove_row(w, row);
-    return PS_OK;
-}
+ps_status ps_despawn(ps_world *w, ps_id id) { return ps_despawn_batch(w, 1, &id); }
 
 ps_status ps_despawn_batch(ps_world *w, size_t n, const ps_id *ids) {
-    if (!w) return PS_ERR_INVALID_ARG;
-    PS__ROWS_IDLE(w, "ps_despawn_batch");
+    PS__ENTER(w, PS__BUSY_EMIT);
     if (n == 0) return PS_OK;
     if (!ids) return ps__fail(w, PS_ERR_INVALID_ARG, "ids are NULL");
     size_t i, row = 0;
@@ -532,70 +526,35 @@ ps_status ps_despawn_batch(ps_world *w, size_t n, const ps_id *ids) {
     return PS_OK;
 }
 
-/* The per-particle setters, for one id or many, all or nothing: every id and every
- * value is checked first (validate), then every row is written (commit, which cannot
- * fail), so a refused call has changed nothing. *bad (may be NULL) gets the index of the
- * first id or value refused. */
-enum { SET_MASS, SET_PINNED, SET_GROUPS };
-
-static ps_status set_rows(ps_world *w, size_t n, const ps_id *ids, int what, const ps_real *mass,
-                          int pinned, const uint32_t *groups, size_t *bad) {
+ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass) {
+    size_t row;
     if (!w) return PS_ERR_INVALID_ARG;
-    PS__ROWS_IDLE(w, "a per-particle setter");
-    if (n == 0) return PS_OK;
-    if (!ids || (what == SET_MASS && !mass) || (what == SET_GROUPS && !groups))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "ids or values are NULL");
-    for (size_t i = 0; i < n; i++) {
-        size_t row;
-        if (bad) *bad = i;
-        if (!lookup(w, ids[i], &row)) return stale(w, ids[i]);
-        if (what == SET_MASS && !ps__mass_ok(mass[i]))
-            return ps__fail(w, PS_ERR_INVALID_ARG, "mass must be finite and > 0 (with a finite, "
-                            "non-zero 1/m), got %g", PS_RV(mass[i]));
-    }
-    for (size_t i = 0; i < n; i++) {
-        size_t row = 0;
-        lookup(w, ids[i], &row);
-        switch (what) {
-        case SET_MASS:
-            W_M(w)[row] = mass[i];
-            if (W_IM(w)[row] != 0) W_IM(w)[row] = 1 / mass[i]; /* pinned: stays 0 */
-            break;
-        case SET_PINNED:
-            if (pinned) {
-                W_IM(w)[row] = 0;
-                memset(&W_V(w)[row], 0, sizeof(ps_vec3));
-            } else {
-                W_IM(w)[row] = 1 / W_M(w)[row];
-            }
-            break;
-        default:
-            W_GROUPS(w)[row] = groups[i];
-            break;
-        }
+    if (!lookup(w, id, &row)) return stale(w, id);
+    if (!ps__mass_ok(mass)) return bad_mass(w, 0, mass);
+    W_M(w)[row] = mass;
+    if (W_IM(w)[row] != 0) W_IM(w)[row] = 1 / mass; /* pinned: stays 0 */
+    return PS_OK;
+}
+
+ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned) {
+    size_t row;
+    if (!w) return PS_ERR_INVALID_ARG;
+    if (!lookup(w, id, &row)) return stale(w, id);
+    if (pinned) {
+        W_IM(w)[row] = 0;
+        memset(&W_V(w)[row], 0, sizeof(ps_vec3));
+    } else {
+        W_IM(w)[row] = 1 / W_M(w)[row];
     }
     return PS_OK;
 }
 
-ps_status ps_set_mass(ps_world *w, ps_id id, ps_real mass) {
-    return set_rows(w, 1, &id, SET_MASS, &mass, 0, NULL, NULL);
-}
-ps_status ps_set_pinned(ps_world *w, ps_id id, int pinned) {
-    return set_rows(w, 1, &id, SET_PINNED, NULL, pinned, NULL, NULL);
-}
 ps_status ps_set_groups(ps_world *w, ps_id id, uint32_t groups) {
-    return set_rows(w, 1, &id, SET_GROUPS, NULL, 0, &groups, NULL);
-}
-ps_status ps_set_mass_batch(ps_world *w, size_t n, const ps_id *ids, const ps_real *mass,
-                            size_t *bad) {
-    return set_rows(w, n, ids, SET_MASS, mass, 0, NULL, bad);
-}
-ps_status ps_set_pinned_batch(ps_world *w, size_t n, const ps_id *ids, int pinned, size_t *bad) {
-    return set_rows(w, n, ids, SET_PINNED, NULL, pinned, NULL, bad);
-}
-ps_status ps_set_groups_batch(ps_world *w, size_t n, const ps_id *ids, const uint32_t *groups,
-                              size_t *bad) {
-    return set_rows(w, n, ids, SET_GROUPS, NULL, 0, groups, bad);
+    size_t row;
+    if (!w) return PS_ERR_INVALID_ARG;
+    if (!lookup(w, id, &row)) return stale(w, id);
+    W_GROUPS(w)[row] = groups;
+    return PS_OK;
 }
 
 int ps_pinned(const ps_world *w, ps_id id) {
@@ -624,7 +583,7 @@ ps_status ps_world_find_column(const ps_world *w, const char *name, int *out_ind
 
 ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, int *out_index) {
     if (!w || !name || !out_index) return PS_ERR_INVALID_ARG;
-    PS__IDLE(w, "ps_world_add_column");
+    PS__ENTER(w, 0);
     size_t len = strlen(name);
     if (len == 0 || len >= PS_COLUMN_NAME)
         return ps__fail(w, PS_ERR_INVALID_ARG, "column name must have 1 to %d characters",
@@ -652,13 +611,6 @@ ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, i
     c->data = d;
     *out_index = w->ncols++;
     return PS_OK;
-}
-
-ps__mark ps__mark_take(const ps_world *w) {
-    ps__mark m;
-    m.ncols = w->ncols;
-    m.arena_used = w->arena_used;
-    return m;
 }
 
 void ps__mark_undo(ps_world *w, const ps__mark *m) {
