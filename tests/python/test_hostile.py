@@ -204,3 +204,84 @@ def test_python_force_snapshot_bytes_hold_no_address():
     w.restore(data)  # the handle is bound again: the force still acts
     w.step(0.01)
     assert np.array_equal(w.vel[:, 1], v[:, 1] - 0.01)
+
+
+# ---- scenes and the command line -----------------------------------------------------
+
+_HEAD = 'title = "hostile"\n[world]\ndt = 0.01\nsteps = 1\n'
+_HOSTILE_SCENES = {
+    "deep": _HEAD + '[[particles]]\nkind = "list"\npos = ' + "[" * 5000 + "]" * 5000 + "\n",
+    "huge_grid": _HEAD + '[[particles]]\nkind = "grid"\ncounts = [1000, 1000, 200]\n'
+                 'spacing = 0.01\n',
+    "huge_capacity": 'title = "hostile"\n[world]\ndt = 0.01\ncapacity = 2147483647\n',
+    "many_sets": _HEAD + ''.join('[[particles]]\nkind = "random"\ncount = 10000000\n'
+                                 for _ in range(5)),
+    "huge_fluid": _HEAD + '[[particles]]\nkind = "fluid_block"\nlo = [0, 0, 0]\n'
+                  'hi = [1000, 1000, 1000]\nspacing = 1e-3\nrest_density = 1000.0\n',
+    "escaping_gif": _HEAD + '[output]\ngif = "../../escaped.gif"\n',
+    "absolute_gif": _HEAD + '[output]\ngif = "/tmp/libparticle_escaped_%d.gif"\n',
+    "wrong_extension": _HEAD + '[output]\ngif = "notes.txt"\n',
+    "not_toml": "[[[ this is not toml",
+}
+
+
+@pytest.mark.parametrize("name", sorted(_HOSTILE_SCENES))
+def test_cli_turns_hostile_scenes_into_one_line(name, tmp_path):
+    """Each hostile scene: a non-zero exit, exactly one line on stderr, no traceback,
+    nothing written outside the output directory, within a bounded time."""
+    import os
+    import subprocess
+    import sys
+    from conftest import PYPATH
+    work = tmp_path / "a" / "b"
+    work.mkdir(parents=True)
+    text = _HOSTILE_SCENES[name]
+    if "%d" in text:
+        text = text % os.getpid()
+    scene = work / ("%s.toml" % name)
+    scene.write_text(text)
+    env = dict(os.environ, PYTHONPATH=PYPATH + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    r = subprocess.run([sys.executable, "-m", "libparticle", "run", str(scene), "--quiet",
+                        "--no-progress", "--out", str(work / "explicit.gif")],
+                       capture_output=True, text=True, cwd=work, env=env, timeout=120)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode != 0, r.stdout
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.stderr
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "escaped.gif").exists()
+    assert not os.path.exists("/tmp/libparticle_escaped_%d.gif" % os.getpid())
+
+
+def test_scene_outputs_stay_in_the_output_directory(tmp_path):
+    """A scene's own file names go under out_dir; an explicit path goes where it says."""
+    sc = lp.Scene.loads(_HEAD + '[[particles]]\nkind = "list"\npos = [[0, 1, 0]]\n'
+                        '[output]\ngif = "sub/x.gif"\nsize = [32, 32]\n')
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    sc.build().run(out_dir=str(out))
+    assert (out / "sub" / "x.gif").exists() and (out / "sub" / "x.png").exists()
+    for bad in ('"../x.gif"', '"/tmp/x.gif"', '"a/../../x.gif"', '"x.exe"'):
+        with pytest.raises(lp.SceneError):
+            lp.Scene.loads(_HEAD + "[output]\ngif = %s\n" % bad)
+    # a symbolic link inside the output directory that points out of it
+    import os
+    os.symlink(str(tmp_path), str(out / "link"))
+    sc = lp.Scene.loads(_HEAD + '[[particles]]\nkind = "list"\npos = [[0, 1, 0]]\n'
+                        '[output]\ngif = "link/y.gif"\nsize = [32, 32]\n')
+    with pytest.raises(lp.SceneError, match="leaves the output directory"):
+        sc.build().run(out_dir=str(out))
+    assert not (tmp_path / "y.gif").exists()
+
+
+def test_scene_particle_budget(tmp_path):
+    """The budget is checked before anything is allocated, and max_particles moves it."""
+    text = _HEAD + '[[particles]]\nkind = "grid"\ncounts = [10, 10, 1]\nspacing = 0.1\n'
+    sc = lp.Scene.loads(text)
+    assert sc.budget() == (100, 100)
+    with pytest.raises(lp.SceneError, match="limit of 99"):
+        sc.build(max_particles=99)
+    assert len(sc.build(max_particles=100).world) == 100
+    big = lp.Scene.loads(_HOSTILE_SCENES["huge_grid"])
+    assert big.budget()[0] == 200_000_000
+    with pytest.raises(lp.SceneError, match="--max-particles"):
+        big.build()

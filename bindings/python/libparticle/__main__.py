@@ -46,7 +46,7 @@ def _size(text, what):
 
 
 def _error(msg):
-    print("error: %s" % msg, file=sys.stderr)
+    print("error: %s" % " ".join(str(msg).splitlines()), file=sys.stderr)
 
 
 def _run_scene(name, args, what, default_out=None, overrides=None):
@@ -58,7 +58,7 @@ def _run_scene(name, args, what, default_out=None, overrides=None):
         scene = Scene.load(name)
         if overrides:
             overrides(scene)
-        sim = scene.build()
+        sim = scene.build(max_particles=getattr(args, "max_particles", None))
         out = args.out
         if out is None and "gif" not in scene.output:
             out = default_out or scene.name + ".gif"
@@ -71,7 +71,8 @@ def _run_scene(name, args, what, default_out=None, overrides=None):
             raise SystemExit("%s: --every must be >= 1" % what)
         result = sim.run(steps=steps, out=out, png=getattr(args, "png", None),
                          save=getattr(args, "save", None), energy=getattr(args, "energy", None),
-                         every=every, size=size, progress=getattr(args, "progress", False))
+                         every=every, size=size, progress=getattr(args, "progress", False),
+                         out_dir=getattr(args, "out_dir", None))
     except SceneError as e:
         _error(str(e))
         return 2
@@ -100,6 +101,12 @@ def _run_args(p):
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="no progress bar")
     p.add_argument("--quiet", action="store_true", help="no summary")
+    p.add_argument("--max-particles", type=int, default=None, metavar="N",
+                   help="the most particles (and [world] capacity) the scene may ask for, "
+                   "checked before anything is allocated (default 2000000)")
+    p.add_argument("--out-dir", default=None, metavar="DIR",
+                   help="where the scene's own [output] files go (default: the current "
+                   "directory; they cannot leave it; --out, --png... name any path)")
 
 
 def _run_run(args):
@@ -415,6 +422,31 @@ def main(argv=None):
     except BrokenPipeError:  # `... | head`: stop quietly
         sys.stderr = sys.stdout = open(os.devnull, "w")
         return 1
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return 130
+    except SystemExit:
+        raise
+    except BaseException as e:  # noqa: B902 - every error is one line and a status
+        return _one_line(e)
+
+
+def _one_line(e):
+    """Any error a command let through: one line on stderr, a non-zero status (2 for a
+    scene the user can fix, 1 otherwise), never a traceback."""
+    from .scene import SceneError
+    text = " ".join(str(e).split()) or type(e).__name__
+    if isinstance(e, SceneError):
+        _error(text)
+        return 2
+    if isinstance(e, MemoryError):
+        text = "out of memory" + (": " + text if text != "MemoryError" else "")
+    elif isinstance(e, RecursionError):
+        text = "input nested too deeply"
+    else:
+        text = "%s: %s" % (type(e).__name__, text)
+    _error(text)
+    return 1
 
 
 if __name__ == "__main__":

@@ -29,6 +29,13 @@ __all__ = ["Scene", "Simulation", "SceneError", "bundled", "find_scene", "dumps"
 
 SCENES_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
 
+#: The most particles (or rows of [world] capacity) a scene may ask for, checked before
+#: anything is allocated: Scene.build(max_particles=...), the CLI's --max-particles.
+MAX_PARTICLES = 2_000_000
+#: Memory a scene's world takes per row, about (columns, integrator scratch, guard,
+#: springs of a cloth): the estimate quoted with the particle budget.
+BYTES_PER_PARTICLE = 600
+
 
 class SceneError(ValueError):
     """A scene that cannot be used. ``source`` (file), ``path`` (key path, e.g.
@@ -503,19 +510,31 @@ def _camera(v):
 _camera.expected = "table"
 
 
-def _path(v):
-    v = string()(v)
-    if not v.strip():
-        raise _Bad("expected a file name, got an empty string")
-    return v
-
-
-_path.expected = "string"
+def _out_path(*exts):
+    """An output file of a scene: a relative path under the run's output directory
+    (Simulation.run's out_dir, the CLI's --out-dir; an absolute path or one with '..'
+    could overwrite any file), with one of these extensions."""
+    def check(v):
+        v = string()(v)
+        if not v.strip():
+            raise _Bad("expected a file name, got an empty string")
+        if os.path.isabs(v) or v.startswith(("~", "\\")) or ":" in v:
+            raise _Bad("expected a path relative to the output directory, got %r (an explicit "
+                       "--out names any path)" % v)
+        if any(part == ".." for part in v.replace("\\", "/").split("/")):
+            raise _Bad("expected a path inside the output directory, got %r" % v)
+        if not v.lower().endswith(exts):
+            raise _Bad("expected a %s file name, got %r" % (" or ".join(exts), v))
+        return v
+    check.expected = "string"
+    return check
 
 #: [output] keys
 OUTPUT_KEYS = {
-    "gif": Key(_path, None, "animated GIF to write (the command line's --out wins)"),
-    "png": Key(_path, None, "PNG of the last frame (default: the GIF's name with .png)"),
+    "gif": Key(_out_path(".gif"), None, "animated GIF to write, relative to the output "
+               "directory (the command line's --out wins)"),
+    "png": Key(_out_path(".png"), None, "PNG of the last frame (default: the GIF's name with "
+               ".png)"),
     "every": Key(integer(1, 10 ** 9), None, "a frame every n steps (default: about 60 frames)"),
     "size": Key(array(2, integer(16, 4096)), None, "[width, height] in pixels (default "
                 "[480, 360])"),
@@ -530,9 +549,11 @@ OUTPUT_KEYS = {
     "radius": Key(integer(1, 20), None, "particle radius in pixels (default: from the spacing)"),
     "springs": Key(boolean, None, "draw springs (default true)"),
     "colliders": Key(boolean, None, "draw colliders (default true)"),
-    "states": Key(_path, None, "states of every particle every states_every steps: .npz or .csv"),
+    "states": Key(_out_path(".npz", ".csv"), None, "states of every particle every "
+                  "states_every steps: .npz or .csv"),
     "states_every": Key(integer(1, 10 ** 9), None, "(default 10)"),
-    "energy": Key(_path, None, "PNG plot of kinetic, potential and total energy over time"),
+    "energy": Key(_out_path(".png"), None, "PNG plot of kinetic, potential and total energy "
+                  "over time"),
 }
 
 _TOP = ("title", "description", "world", "particles", "systems", "colliders", "output")
@@ -639,6 +660,8 @@ class Scene:
             d = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise SceneError(source, "", "not valid TOML: %s" % e) from None
+        except RecursionError:  # tomllib recurses once per level of nesting
+            raise SceneError(source, "", "not a usable scene: values nested too deeply") from None
         return cls.from_dict(d, source=source, _text=text)
 
     @classmethod
@@ -911,10 +934,36 @@ class Scene:
         return path
 
     # -- building the world -----------------------------------------------------------------
-    def build(self):
+    def budget(self):
+        """(particles, rows) the scene asks for: the particles of every set (a fluid block's
+        from its extent and spacing) and the rows its world reserves (the larger of that and
+        [world] capacity), computed without allocating anything."""
+        total = 0
+        for p in self._data["particles"]:
+            n = self._set_size(p)
+            if p["kind"] == "fluid_block":
+                dim = p.get("dim", 3)
+                n = 1
+                for a in range(dim):
+                    c = (p["hi"][a] - p["lo"][a]) / p["spacing"]
+                    n *= int(min(c, 1e18)) + 1 if c > 0 else 0
+            total += n
+        return total, max(total, self._data["world"].get("capacity", 0))
+
+    def build(self, max_particles=None):
         """A :class:`Simulation`: the World with every particle set, system and collider.
         Errors (a feature missing from this build, a value a class refuses) are
-        SceneError naming the key."""
+        SceneError naming the key. The scene's particle budget is checked first, before
+        anything is allocated: at most `max_particles` particles and rows (None:
+        MAX_PARTICLES)."""
+        limit = MAX_PARTICLES if max_particles is None else int(max_particles)
+        total, rows = self.budget()
+        if rows > limit:
+            what = ("world", "capacity") if rows > total else ("particles",)
+            self._fail(what, "the scene asks for %d %s (about %.3g GB), more than the limit of "
+                       "%d (--max-particles raises it)" % (
+                           rows, "rows" if rows > total else "particles",
+                           rows * BYTES_PER_PARTICLE / 1e9, limit))
         return Simulation(self)
 
 
@@ -1271,18 +1320,31 @@ class Simulation:
                                mice=self.mice)
 
     def run(self, steps=None, out=None, png=None, save=None, energy=None, every=None,
-            size=None, progress=False, max_frames=None):
+            size=None, progress=False, max_frames=None, out_dir=None):
         """Runs `steps` steps (None: [world] steps) and writes what [output] asks for;
         `out` (GIF), `png`, `save` (states .npz/.csv), `energy` (PNG), `every`, `size`
         override it (None: the scene's; False: none). `max_frames` caps the GIF's frames
-        (by taking every k-th). Returns a :class:`RunResult`."""
+        (by taking every k-th). The scene's own file names are relative to `out_dir`
+        (None: the current directory) and cannot leave it; the arguments name any path.
+        Returns a :class:`RunResult`."""
         from . import render
         o = self.scene._data["output"]
         steps = self.steps if steps is None else int(steps)
         if steps < 0:
             raise ValueError("steps must be >= 0")
+        base = os.path.realpath(out_dir if out_dir is not None else os.getcwd())
+
+        def inside(key, rel):  # a scene's file name, under base (symbolic links resolved)
+            full = os.path.realpath(os.path.join(base, rel))
+            if os.path.commonpath([base, full]) != base:
+                raise SceneError(self.scene.source, "output." + key, "%r leaves the output "
+                                 "directory %s" % (rel, base))
+            return full
+
         def pick(arg, key):  # None: the scene's; False or "": none
-            return o.get(key) if arg is None else (arg or None)
+            if arg is None:
+                return inside(key, o[key]) if o.get(key) else None
+            return arg or None
         gif = pick(out, "gif")
         png = pick(png, "png")
         if gif is not None and png is None:
