@@ -460,7 +460,7 @@ mcu-deps:
 #                         -O0 and at -O2
 #   make soak             tools/soak.c: SOAK_STEPS (default 200000) steps of a mixed scene;
 #                         not part of make test
-.PHONY: valgrind valgrind-run fuzz fuzz-merge fuzz-replay golden golden-run soak
+.PHONY: valgrind valgrind-run fuzz fuzz-merge fuzz-replay fuzz-order golden golden-run soak
 
 ifeq ($(SANITIZE),1)
   SAN_PRELOAD := $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libubsan.so)
@@ -491,7 +491,8 @@ valgrind-run: $(CTEST_BIN) $(FUZZ_REPLAY)
 	done; exit $$fail
 
 FUZZ_SECONDS ?= 60
-FUZZ_CC ?= clang
+# clang, else Debian's versioned clang-14 when plain `clang` is not on PATH
+FUZZ_CC ?= $(or $(shell command -v clang 2>/dev/null),$(shell command -v clang-14 2>/dev/null),clang)
 FUZZ_DIR := $(BUILD_ROOT)/fuzz-$(PRECISION)-gsl$(USE_GSL)
 FUZZ_BIN := $(FUZZ_DIR)/fuzz_api
 FUZZ_FLAGS := $(WARN) $(FPFLAGS) -O1 -g -fsanitize=fuzzer,address,undefined \
@@ -499,7 +500,23 @@ FUZZ_FLAGS := $(WARN) $(FPFLAGS) -O1 -g -fsanitize=fuzzer,address,undefined \
 $(FUZZ_BIN): tests/fuzz/fuzz_api.c $(SRC) $(HDR)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_FLAGS) tests/fuzz/fuzz_api.c $(SRC) -o $@ $(LDLIBS)
-fuzz: $(FUZZ_BIN)
+# Decoding is order-defined (tests/fuzz/fuzz_api.c): the corpus replay built with
+# $(FUZZ_CC) prints, call by call, the same trace as the one built with $(CC).
+FUZZ_REPLAY_FCC := $(BUILD)/fuzz/replay-fuzzcc
+$(FUZZ_REPLAY_FCC): tests/fuzz/fuzz_api.c tests/fuzz/replay.c $(SRC) $(HDR)
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) $(WARN) $(FPFLAGS) -O1 $(DEFS) -Ilibparticle/include -Ilibparticle/src \
+	    tests/fuzz/fuzz_api.c tests/fuzz/replay.c $(SRC) -o $@ $(LDLIBS)
+fuzz-order: $(FUZZ_REPLAY) $(FUZZ_REPLAY_FCC)
+	@for f in $(FUZZ_CORPUS); do \
+	  FZ_TRACE=live $(FUZZ_REPLAY) $$f 2> $(BUILD)/fuzz/trace-cc >/dev/null; \
+	  FZ_TRACE=live $(FUZZ_REPLAY_FCC) $$f 2> $(BUILD)/fuzz/trace-fuzzcc >/dev/null; \
+	  cmp -s $(BUILD)/fuzz/trace-cc $(BUILD)/fuzz/trace-fuzzcc || { echo "fuzz-order: $$f decodes \
+	    differently under $(CC) and $(FUZZ_CC)"; diff $(BUILD)/fuzz/trace-cc $(BUILD)/fuzz/trace-fuzzcc \
+	    | head -5; exit 1; }; \
+	done; echo "fuzz-order: $(words $(FUZZ_CORPUS)) corpus inputs give the same call trace under $(CC) and $(FUZZ_CC)"
+
+fuzz: $(FUZZ_BIN) fuzz-order
 	@mkdir -p $(FUZZ_DIR)/corpus $(FUZZ_DIR)/artifacts
 	$(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=4096 -timeout=60 -rss_limit_mb=2560 \
 	    -print_final_stats=1 -artifact_prefix=$(FUZZ_DIR)/artifacts/ $(FUZZ_DIR)/corpus tests/fuzz/corpus

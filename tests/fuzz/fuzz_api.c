@@ -32,6 +32,11 @@
 #include "particle/particle.h"
 
 /* ---- input ------------------------------------------------------------------- */
+/* Decoding is order-defined: every read of the input (u8 ... fz_vec, pick_*) is its own
+ * full expression -- never two in the arguments of one call or the operands of one
+ * operator, whose order C leaves unspecified (gcc and clang differ) -- so the corpus
+ * replay (gcc) and libFuzzer (clang) decode the same bytes into the same calls.
+ * tests/python/test_fuzz_decoding.py checks the rule and make fuzz-order the traces. */
 
 typedef struct fz_in {
     const uint8_t *p;
@@ -118,11 +123,14 @@ static void fz_note(const char *op, int st) {
 
 static long fz_budget = -1; /* allocations still allowed; -1: any */
 static int fz_unlimited;     /* ctx of the mirror worlds' allocator: the budget is not theirs */
+static size_t fz_asked;      /* bytes the world under test was given, in all (its loads'
+                                allocations must stay within ps_world_load_bound) */
 static void *fz_alloc(size_t size, size_t align, void *ctx) {
     if (size > ((size_t)64 << 20)) return NULL; /* 64 MiB: "no memory" */
     if (ctx != &fz_unlimited) {
         if (fz_budget == 0) return NULL;
         if (fz_budget > 0) fz_budget--;
+        fz_asked += size;
     }
     unsigned char *raw = (unsigned char *)malloc(size + align + sizeof(void *));
     if (!raw) return NULL;
@@ -221,7 +229,62 @@ static const ps_system_class pull_class = {
     .save = pull_save,
     .load = pull_load,
 };
-static const ps_system_class *const user_classes[] = {&pull_class};
+/* ---- hostile hooks: user plugins that call back into the world (system.h) ------ */
+
+static ps_status hostile_validate(const void *def, char *msg, size_t n) {
+    (void)def, (void)msg, (void)n;
+    return PS_OK;
+}
+/* a force that tries to grow, step, reload and re-plan the world it is evaluated in */
+static ps_status hostile_apply(ps_system *s, const ps_eval *e) {
+    (void)s;
+    ps_vec3 p = {0, 0, 0};
+    ps_world *w = e->world;
+    FZ_ASSERT(ps_spawn(w, &p, NULL, 1, NULL) == PS_ERR_BUSY, "spawn from a force hook");
+    FZ_ASSERT(ps_world_reserve(w, ps_world_capacity(w) + 64) == PS_ERR_BUSY, "reserve from a hook");
+    FZ_ASSERT(ps_world_step(w, (ps_real)0.01, 1) == PS_ERR_BUSY, "step from a hook");
+    FZ_ASSERT(ps_world_compute_forces(w) == PS_ERR_BUSY, "compute_forces from a hook");
+    FZ_ASSERT(ps_world_set_integrator(w, "rk4") == PS_ERR_BUSY, "set_integrator from a hook");
+    FZ_ASSERT(ps_world_remove_system(w, ps_world_system_at(w, 0)) == PS_ERR_BUSY, "remove");
+    if (ps_world_count(w))
+        FZ_ASSERT(ps_despawn(w, ps_world_ids(w)[0]) == PS_ERR_BUSY, "despawn from a hook");
+    return PS_OK;
+}
+/* a post hook that removes the last system and adds one */
+static ps_status hostile_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
+    (void)s, (void)t, (void)h;
+    size_t n = ps_world_system_count(w);
+    FZ_ASSERT(ps_world_remove_system(w, ps_world_system_at(w, n - 1)) == PS_ERR_BUSY, "remove");
+    FZ_ASSERT(ps_world_add_system(w, &pull_class, &(pull_def){1}, NULL) == PS_ERR_BUSY, "add");
+#ifndef PS_NO_SNAPSHOT
+    unsigned char b[64];
+    FZ_ASSERT(ps_world_load(w, b, 0) == PS_ERR_BUSY, "load from a hook");
+#endif
+    return PS_OK;
+}
+/* an emit hook may spawn (a particle at the origin while there is room in the harness) */
+static ps_status hostile_emit(ps_system *s, ps_world *w, ps_real t, ps_real h) {
+    (void)s, (void)t, (void)h;
+    ps_vec3 p = {0, 1, 0};
+    if (ps_world_count(w) < 64) {
+        ps_status st = ps_spawn(w, &p, NULL, 1, NULL);
+        FZ_ASSERT(st != PS_ERR_BUSY, "an emit hook may spawn");
+    }
+    return PS_OK;
+}
+static const ps_system_class hostile_force_class = {
+    .name = "fuzz_hostile_force", .phase = PS_PHASE_FORCE, .validate = hostile_validate,
+    .apply = hostile_apply};
+static const ps_system_class hostile_post_class = {
+    .name = "fuzz_hostile_post", .phase = PS_PHASE_POST, .validate = hostile_validate,
+    .run = hostile_run};
+static const ps_system_class hostile_emit_class = {
+    .name = "fuzz_hostile_emit", .phase = PS_PHASE_EMIT, .validate = hostile_validate,
+    .run = hostile_emit};
+
+static const ps_system_class *const user_classes[] = {&pull_class, &hostile_force_class,
+                                                      &hostile_post_class, &hostile_emit_class};
+#define FZ_NCLASSES (sizeof user_classes / sizeof user_classes[0])
 
 /* ---- vocabulary: the system plugins ------------------------------------------ */
 
@@ -337,7 +400,11 @@ static ps_status call_spring(fz_in *in, ps_world *w, ps_system *s) {
         idx[0] = u8(in);
         idx[1] = u8(in);
         return ps_springs_remove(s, 1 + (u8(in) & 1), idx);
-    case 2: return ps_springs_set(s, u8(in), fz_real(in), fz_real(in), fz_real(in));
+    case 2: { /* one read per statement: C leaves the order of arguments unspecified */
+        size_t i = u8(in);
+        ps_real a = fz_real(in), b = fz_real(in), c = fz_real(in);
+        return ps_springs_set(s, i, a, b, c);
+    }
     case 3: return ps_springs_reserve(s, (size_t)u16(in));
     default: return ps_springs_sort(s);
     }
@@ -615,7 +682,7 @@ static ps_world *mirror_of(int arena, const unsigned char *snap, size_t n, size_
     ps_world *m = NULL;
     ps_status st = arena ? ps_world_init(fz_arena2, FZ_ARENA, &fz_def, &m) : ps_world_create(&d, &m);
     FZ_ASSERT(st == PS_OK, "mirror world: %s", ps_status_str(st));
-    st = ps_world_load_classes(m, snap, n, user_classes, 1);
+    st = ps_world_load_classes(m, snap, n, user_classes, FZ_NCLASSES);
     if (arena && st == PS_ERR_CAPACITY) { /* w gained columns m has no room for */
         ps_world_destroy(m);
         return NULL;
@@ -631,7 +698,7 @@ static ps_world *make_world(fz_in *in, int *arena) {
     ps_world_def d = ps_world_def_default();
     d.integrator = integ[(b0 >> 2) & 7];
     d.guard = !(b0 & 2);
-    d.capacity = 1 + b1 % 48;
+    d.capacity = b1 >= 248 ? (size_t)1024 << (b1 & 3) : (size_t)(1 + b1 % 48); /* some large */
     d.substeps = 1 + (b0 >> 5) % 3;
     d.seed = b1;
     if (((b0 >> 2) & 7) == 5) d.rtol = (ps_real)1e-6;
@@ -659,6 +726,164 @@ enum {
     OP_SAVE, OP_LOAD, OP_LOAD_DAMAGED, OP_MIRROR, OP_OBSERVE, OP_RESERVE, OP_BUDGET,
     OP_COLUMN, OP_PLUGIN, OP_COUNT
 };
+/* The opcode bytes past the last whole multiple of OP_COUNT (242..255) are the calls
+ * added later (so the older corpus decodes as before): extra_call below. */
+enum { OP_EXTRA = OP_COUNT };
+
+static ps_system *system_of(ps_world *w, const char *cls, uint8_t pick) {
+    size_t n = ps_world_system_count(w), seen = 0;
+    ps_system *found = NULL;
+    for (size_t i = 0; i < n; i++) {
+        ps_system *s = ps_world_system_at(w, i);
+        const ps_system_class *c = ps_system_class_of(s);
+        int match = cls ? strcmp(c->name, cls) == 0 : ps_is_collider(s);
+        if (match && (found == NULL || (size_t)pick % (seen + 1) == seen)) found = s;
+        seen += match;
+    }
+    return found;
+}
+
+/* The calls the first vocabulary never made: builders, neighbour and grid queries, the
+ * collider log and statistics, reading springs, emitter statistics, world memory, the
+ * hostile hooks and the other GSL steppers. *mutates: the call may change the world
+ * when it succeeds (a refusal must change nothing: checked by the caller, as bytes). */
+static ps_status extra_call(fz_in *in, ps_world *w, const char **what, int *mutates) {
+    ps_id idbuf[64];
+    ps_real dist[64];
+    size_t offs[4], total = 0, found = 0;
+    ps_vec3 pts[3];
+    *mutates = 0;
+    switch (u8(in) % 12) {
+    case 0: { /* chain on a spring system */
+        ps_system *s = system_of(w, "spring", u8(in));
+        size_t n = 2 + u8(in) % 6;
+        ps_vec3 a = fz_vec(in), b = fz_vec(in);
+        ps_real ks = fz_real(in), kd = fz_real(in), m = fz_real(in);
+        *what = "chain";
+        *mutates = 1;
+        if (!s || ps_world_count(w) + n > fz_max_particles(w)) return PS_OK;
+        ps_status st = ps_chain(w, s, n, &a, &b, ks, kd, m, idbuf, NULL);
+        for (size_t i = 0; st == PS_OK && i < n; i++) remember(idbuf[i]);
+        return st;
+    }
+    case 1: { /* cloth on a spring system */
+        ps_system *s = system_of(w, "spring", u8(in));
+        ps_cloth_def d = ps_cloth_def_default();
+        d.nx = 2 + u8(in) % 4;
+        d.ny = 2 + u8(in) % 4;
+        d.spacing = fz_real(in);
+        d.mass = fz_real(in);
+        d.ks[0] = fz_real(in);
+        d.shear = u8(in) & 1;
+        d.bend = u8(in) & 1;
+        d.pin = u8(in);
+        *what = "cloth";
+        *mutates = 1;
+        if (!s || ps_world_count(w) + d.nx * d.ny > fz_max_particles(w)) return PS_OK;
+        ps_status st = ps_cloth(w, s, &d, idbuf, NULL, NULL);
+        for (size_t i = 0; st == PS_OK && i < (size_t)d.nx * d.ny; i++) remember(idbuf[i]);
+        return st;
+    }
+    case 2: { /* one-shot neighbour queries */
+        size_t n = 1 + u8(in) % 3;
+        for (size_t i = 0; i < n; i++) pts[i] = fz_vec(in);
+        ps_real r = fz_real(in);
+        size_t k = u8(in) % 5;
+        uint32_t g = u8(in) & 1 ? PS_GROUP_ALL : u8(in);
+        *what = "neighbors";
+        ps_status st = ps_world_neighbors(w, n, pts, r, k, g, 64, idbuf, dist, offs);
+        if (st == PS_OK)
+            for (size_t i = 0; i < offs[n] && i < 64; i++)
+                FZ_ASSERT(ps_alive(w, idbuf[i]), "neighbors: a dead id");
+        return st;
+    }
+    case 3: { /* a grid of its own: build, within, nearest */
+        ps_grid *g = NULL;
+        ps_real cell = fz_real(in), r = fz_real(in);
+        uint32_t group = u8(in) & 1 ? PS_GROUP_ALL : u8(in);
+        size_t k = 1 + u8(in) % 6;
+        pts[0] = fz_vec(in);
+        *what = "grid";
+        size_t gcap = u8(in) & 1 ? 0 : u8(in);
+        unsigned flags = u8(in) & 1;
+        ps_status st = ps_grid_create(w, gcap, flags, &g);
+        if (st != PS_OK) return st;
+        st = ps_grid_build(g, cell, group);
+        if (st == PS_OK) {
+            FZ_ASSERT(ps_grid_count(g) <= ps_world_count(w), "grid count");
+            ps_grid_within(g, &pts[0], r, 64, idbuf, dist, &total);
+            ps_grid_nearest(g, &pts[0], k, r, idbuf, dist, &found);
+            FZ_ASSERT(found <= k, "nearest found %zu > k %zu", found, k);
+        }
+        ps_grid_destroy(g);
+        return st;
+    }
+    case 4: { /* a collider's log and statistics */
+        ps_system *s = system_of(w, NULL, u8(in));
+        size_t cap = u8(in) & 1 ? u8(in) : (size_t)u32(in);
+        ps_collider_stats cs;
+        *what = "collider_log";
+        *mutates = 1;
+        if (!s) return PS_OK;
+        ps_status st = ps_collider_set_log(s, cap);
+        size_t n = 0;
+        const ps_impact *log = ps_collider_log(s, &n);
+        FZ_ASSERT((n == 0) == (log == NULL), "log pointer and count");
+        if (st == PS_OK) FZ_ASSERT(ps_collider_stats_get(s, &cs) == PS_OK, "collider stats");
+        return st;
+    }
+    case 5: { /* springs: get, read, length, clear */
+        ps_system *s = system_of(w, "spring", u8(in));
+        size_t i = u8(in), nread = u8(in) % 8;
+        ps_spring sp;
+        ps_real len;
+        *what = "springs_read";
+        if (!s) return PS_OK;
+        ps_status st = ps_springs_get(s, i, &sp);
+        if (st == PS_OK) st = ps_springs_length(s, i, &len);
+        ps_springs_read(s, u8(in), nread, idbuf, dist, dist + 8, dist + 16);
+        if (u8(in) == 7) {
+            *mutates = 1;
+            st = ps_springs_clear(s);
+            if (st == PS_OK) FZ_ASSERT(ps_springs_count(s) == 0, "cleared springs");
+        }
+        return st;
+    }
+    case 6: { /* emitter statistics */
+        ps_system *s = system_of(w, "emitter", u8(in));
+        ps_emitter_stats es;
+        *what = "emitter_stats";
+        return s ? ps_emitter_stats_get(s, &es) : PS_OK;
+    }
+    case 7: { /* world memory: bytes of the def, plugin blocks */
+        size_t size = u16(in), align = (size_t)1 << (u8(in) % 8);
+        *what = "world_alloc";
+        FZ_ASSERT(ps_world_bytes(&fz_def) > 0, "bytes of the world's own def");
+        void *p = ps_world_alloc(w, size, align);
+        if (p) {
+            FZ_ASSERT(((uintptr_t)p & (align - 1)) == 0, "alignment");
+            memset(p, 0xA5, size);
+            ps_world_free(w, p, size);
+        }
+        return PS_OK;
+    }
+    case 8: case 9: case 10: { /* the hostile hooks */
+        static const ps_system_class *const hc[] = {&hostile_force_class, &hostile_post_class,
+                                                   &hostile_emit_class};
+        *what = "add_hostile";
+        *mutates = 1;
+        if (ps_world_system_count(w) == 0) return PS_OK; /* (they need a system to aim at) */
+        return ps_world_add_system(w, hc[u8(in) % 3], NULL, NULL);
+    }
+    default: { /* the GSL steppers the world table leaves out */
+        const char *nm = u8(in) & 1 ? "gsl:rk2" : "gsl:rkck";
+        *what = "set_integrator_gsl";
+        *mutates = 1;
+        if (ps_world_count(w) > FZ_MAX_PARTICLES_GSL) return PS_OK;
+        return ps_world_set_integrator(w, nm);
+    }
+    }
+}
 
 static void run(const uint8_t *data, size_t size) {
     fz_in in = {data, size, 0};
@@ -673,7 +898,8 @@ static void run(const uint8_t *data, size_t size) {
     int dirty = 0; /* the state may be non-finite through no fault of the library */
     int ops = 0;
     while (in.pos < in.n && ops++ < 2000) {
-        uint8_t op = u8(&in) % OP_COUNT;
+        uint8_t raw = u8(&in);
+        uint8_t op = raw >= (256 / OP_COUNT) * OP_COUNT ? OP_EXTRA : raw % OP_COUNT;
         fz_print before = print_of(w);
         int was_finite = !dirty && state_finite(w);
         ps_status st = PS_OK;
@@ -889,9 +1115,12 @@ static void run(const uint8_t *data, size_t size) {
         case OP_LOAD: {
             fz_snap *s = &slots[u8(&in) & 1];
             if (!s->len) break;
-            size_t bl = save_to(w, scratch);
-            st = ps_world_load_classes(w, s->bytes, s->len, user_classes, 1);
+            size_t bl = save_to(w, scratch), bound = ps_world_load_bound(w, s->len);
+            size_t asked0 = fz_asked;
+            st = ps_world_load_classes(w, s->bytes, s->len, user_classes, FZ_NCLASSES);
             fz_note("load", st);
+            FZ_ASSERT(arena || fz_asked - asked0 <= bound, "a load of %zu bytes allocated %zu, "
+                      "more than its bound %zu", s->len, fz_asked - asked0, bound);
             if (st == PS_OK) {
                 fz_print now = print_of(w);
                 FZ_ASSERT(now.hash == s->at.hash && now.count == s->at.count &&
@@ -916,7 +1145,8 @@ static void run(const uint8_t *data, size_t size) {
             unsigned char *d = scratch2;
             size_t len = s->len;
             memcpy(d, s->bytes, len);
-            uint8_t how = u8(&in) % 5;
+            uint8_t hb = u8(&in), how = hb % 5;
+            if (hb >= 250) how = 5 + hb % 2; /* structured: hostile counts and lengths */
             if (how == 0) len = u32(&in) % len; /* truncated */
             else if (how == 1) {                /* one byte damaged */
                 uint8_t x = u8(&in);
@@ -924,6 +1154,20 @@ static void run(const uint8_t *data, size_t size) {
             } else if (how == 2) { /* random bytes */
                 len = u16(&in) % (len + 1);
                 for (size_t i = 0; i < len; i++) d[i] = u8(&in);
+            } else if (how >= 5 && len > 64) {
+                /* a count or length set to a hostile value, checksum fixed: a size field
+                 * of the payload's head (count, slots, free slots, columns, systems), or
+                 * any 4-byte-aligned u32 / u64 (string, column, params, hook lengths) */
+                static const uint32_t hostile[] = {0, 1, 2, 0x7FFFFFFFu, 0x80000000u,
+                                                   0xFFFFFFFFu, 1000, 100000, 1u << 24};
+                static const size_t heads[] = {32, 40, 44, 48, 52, 56};
+                uint32_t v = hostile[u8(&in) % 9];
+                size_t at = how == 5 ? heads[u8(&in) % 6]
+                                     : 32 + 4 * (size_t)(u16(&in) % ((len - 40) / 4));
+                for (int i = 0; i < 4; i++) d[at + i] = (unsigned char)(v >> (8 * i));
+                if (u8(&in) & 1) /* as a u64 */
+                    for (int i = 4; i < 8 && at + i < len; i++) d[at + i] = (v >> 31) ? 0xFF : 0;
+                refix(d, len);
             } else { /* forged: damaged, checksum fixed */
                 for (int k = 0; k < 1 + (how == 4) * 3; k++) {
                     uint8_t x = u8(&in);
@@ -931,9 +1175,12 @@ static void run(const uint8_t *data, size_t size) {
                 }
                 refix(d, len);
             }
-            size_t bl = save_to(w, scratch);
-            st = ps_world_load_classes(w, d, len, user_classes, 1);
+            size_t bl = save_to(w, scratch), bound = ps_world_load_bound(w, len);
+            size_t asked0 = fz_asked;
+            st = ps_world_load_classes(w, d, len, user_classes, FZ_NCLASSES);
             fz_note("load_damaged", st);
+            FZ_ASSERT(arena || fz_asked - asked0 <= bound, "a load of %zu bytes allocated %zu, "
+                      "more than its bound %zu", len, fz_asked - asked0, bound);
             if (how < 3 && !(how == 2 && len == s->len && memcmp(d, s->bytes, len) == 0))
                 FZ_ASSERT(st != PS_OK, "damaged snapshot accepted (damage %d)", how);
             if (st == PS_OK) {
@@ -1002,7 +1249,8 @@ static void run(const uint8_t *data, size_t size) {
                                                 "a_very_long_column_name_past_24"};
             static const size_t sizes[] = {4, 8, 12, 0, 5000, 1};
             int idx;
-            st = ps_world_add_column(w, names[u8(&in) % 6], sizes[u8(&in) % 6], &idx);
+            const char *name = names[u8(&in) % 6];
+            st = ps_world_add_column(w, name, sizes[u8(&in) % 6], &idx);
             fz_note("add_column", st);
             break;
         }
@@ -1021,6 +1269,26 @@ static void run(const uint8_t *data, size_t size) {
                           "a refused plugin call (%s) changed the world: %s", ps_status_str(st),
                           ps_world_last_error(w));
             }
+            break;
+        }
+        case OP_EXTRA: {
+            const char *what = "extra";
+            int mutates = 0;
+            size_t bl = save_to(w, scratch);
+            st = extra_call(&in, w, &what, &mutates);
+            fz_note(what, st);
+            if (st != PS_OK && bl) {
+                size_t al = save_to(w, scratch3);
+                FZ_ASSERT(bl == al && memcmp(scratch, scratch3, bl) == 0,
+                          "a refused %s (%s) changed the world: %s", what, ps_status_str(st),
+                          ps_world_last_error(w));
+            }
+            if (st == PS_OK && !mutates) {
+                size_t al = save_to(w, scratch3);
+                FZ_ASSERT(!bl || (bl == al && memcmp(scratch, scratch3, bl) == 0),
+                          "a query (%s) changed the world", what);
+            }
+            must_be_unchanged = !mutates;
             break;
         }
         default:

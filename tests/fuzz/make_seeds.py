@@ -15,6 +15,7 @@ import struct
  STEP2, INTEGRATOR, SETTINGS, PARTICLE_SET, POKE, SAVE, LOAD, LOAD_DAMAGED, MIRROR,
  OBSERVE, RESERVE, BUDGET, COLUMN, PLUGIN) = range(22)
 GRAVITY, DRAG, WIND, PULL, SPRING, MOUSE, PLANE, SPHERE, BOX, FLOCK, FLOCK_POST, EMITTER, FLUID = range(13)
+EXTRA = 255  # opcode bytes past the last multiple of 22: extra_call in fuzz_api.c
 INTEG = {"euler": 0, "symplectic_euler": 1, "verlet": 2, "rk4": 3, "gsl:rk4": 4, "gsl:rkf45": 5}
 
 # reals (fz_real): a table index, or 14 + a 16-bit value / 64
@@ -167,6 +168,24 @@ seeds = {
     + add(FLUID, r(1), r(0.5), t(ZERO), r(0), r(0.5), vec(0, 0, 0)) + bytes([4, 2, 0])
     + add(FLUID, r(1), r(0.5), r(10), r(0.125), r(7), vec(0, 0, 0)) + bytes([2, 1, 0])
     + step(2) + despawn_live(0) + step_dt(t(HUGE)) + step(2),
+    # the calls of extra_call: chain and cloth on a spring system, neighbour and grid
+    # queries, a collider's log, reading springs, emitter statistics, world memory, the
+    # hostile hooks (force, post, emit), the other GSL steppers, structured forgeries
+    "seed_extra_calls": world("verlet", b1=0x9F) + batch(8, 8)
+    + add(GRAVITY, r(0), r(-9.8125), r(0)) + add(SPRING) + bytes([20])
+    + add(PLANE, r(0), r(1), r(0), r(0), r(-1), r(0), r(0.5), r(0.25))
+    + add(EMITTER, r(200), vec(0, 1, 0), r(0.25), vec(0, 5, 0), r(1), r(0.125), r(1)) + bytes([3, 40])
+    + bytes([EXTRA, 0, 0, 3]) + vec(-1, 3, 0) + vec(1, 3, 0) + r(20) + r(0.5) + r(1)
+    + bytes([EXTRA, 1, 0, 1, 1]) + r(0.25) + r(1) + r(10) + bytes([1, 1, 3])
+    + bytes([EXTRA, 2, 1]) + vec(0, 0, 0) + vec(1, 1, 0) + r(2) + bytes([2, 1])
+    + bytes([EXTRA, 3]) + r(0.5) + r(1) + bytes([1, 2]) + vec(0, 1, 0) + bytes([1, 0])
+    + bytes([EXTRA, 4, 0, 1, 16]) + step(3)
+    + bytes([EXTRA, 5, 0, 0, 4, 0, 0]) + bytes([EXTRA, 6, 0])
+    + bytes([EXTRA, 7]) + struct.pack("<H", 100) + bytes([3])
+    + bytes([EXTRA, 8, 0, EXTRA, 9, 1, EXTRA, 10, 2]) + step(3)
+    + bytes([EXTRA, 11, 1]) + step(1) + bytes([EXTRA, 11, 0]) + step(1)
+    + bytes([SAVE, 0, LOAD_DAMAGED, 0, 250, 5, 1, 0, LOAD_DAMAGED, 0, 251, 8])
+    + struct.pack("<H", 10) + bytes([1]) + bytes([LOAD, 0]) + bytes([MIRROR, 2, 2, 1]),
 }
 
 here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "corpus")
