@@ -12,7 +12,7 @@
 #   make deps       the .venv and the Debian packages the above need
 #   make mcu        the Cortex-M4F build and its checks; make mcu-test runs it on QEMU (MCU section)
 #
-# Switches: PRECISION=double|float  GSL=auto|1|0  SANITIZE=0|1  OPT=-O2
+# Switches: PRECISION=double|float  GSL=auto|1|0  SANITIZE=0|1|thread  OPT=-O2
 #           CFLAGS_EXTRA=-DPS_NO_HEAP (extra -D flags for the library and tests; use its own
 #           BUILD_ROOT: they are not part of the build directory name)
 # Every configuration builds with -std=c99 -Wall -Wextra -Wpedantic -Werror.
@@ -57,9 +57,11 @@ FPFLAGS := -ffp-contract=off -fno-fast-math
 SANFLAGS :=
 ifeq ($(SANITIZE),1)
   SANFLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+else ifeq ($(SANITIZE),thread)
+  SANFLAGS := -fsanitize=thread -fno-omit-frame-pointer
 endif
 
-CONFIG := $(PRECISION)-gsl$(USE_GSL)$(if $(filter 1,$(SANITIZE)),-san)$(subst -,,$(OPT))
+CONFIG := $(PRECISION)-gsl$(USE_GSL)$(if $(filter 1,$(SANITIZE)),-san)$(if $(filter thread,$(SANITIZE)),-tsan)$(subst -,,$(OPT))
 BUILD_ROOT ?= build
 BUILD := $(BUILD_ROOT)/$(CONFIG)
 HAVE_GSL_SRC := $(wildcard libparticle/src/integrators/gsl.c)
@@ -460,13 +462,24 @@ mcu-deps:
 #                         -O0 and at -O2
 #   make soak             tools/soak.c: SOAK_STEPS (default 200000) steps of a mixed scene;
 #                         not part of make test
-.PHONY: valgrind valgrind-run fuzz fuzz-merge fuzz-replay fuzz-order golden golden-run soak
+.PHONY: tsan tsan-run valgrind valgrind-run fuzz fuzz-python fuzz-merge fuzz-replay fuzz-order golden golden-run soak
 
 ifeq ($(SANITIZE),1)
   SAN_PRELOAD := $(shell $(CC) -print-file-name=libasan.so) $(shell $(CC) -print-file-name=libubsan.so)
   PYTEST_ENV += LD_PRELOAD="$(SAN_PRELOAD)" ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 \
       UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 endif
+
+ifeq ($(SANITIZE),thread)
+  PYTEST_ENV += LD_PRELOAD="$(shell $(CC) -print-file-name=libtsan.so)" \
+      TSAN_OPTIONS=halt_on_error=1:exitcode=66:second_deadlock_stack=1
+endif
+# make tsan: the Python thread tests (a restore racing reads, the world's lock) with the
+# library and the extension built with -fsanitize=thread and the runtime preloaded
+tsan:
+	@$(MAKE) --no-print-directory tsan-run SANITIZE=thread
+tsan-run: $(PYEXT_STAMP)
+	$(PYTEST_ENV) $(PY) -m pytest -q -p no:cacheprovider tests/python/test_hostile.py -k "thread or lock"
 
 FUZZ_REPLAY := $(BUILD)/fuzz/replay
 FUZZ_CORPUS := $(wildcard tests/fuzz/corpus/*)
@@ -520,6 +533,12 @@ fuzz: $(FUZZ_BIN) fuzz-order
 	@mkdir -p $(FUZZ_DIR)/corpus $(FUZZ_DIR)/artifacts
 	$(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=4096 -timeout=60 -rss_limit_mb=2560 \
 	    -print_final_stats=1 -artifact_prefix=$(FUZZ_DIR)/artifacts/ $(FUZZ_DIR)/corpus tests/fuzz/corpus
+# the second fuzzer: Hypothesis over the scene parser and the Python binding, for a fixed
+# time (tests/fuzz/fuzz_python.py); with SANITIZE=1 under ASan + UBSan like the pytest suite
+FUZZ_PY_SECONDS ?= 20
+fuzz-python: $(PYEXT_STAMP)
+	$(PYTEST_ENV) $(PY) tests/fuzz/fuzz_python.py $(FUZZ_PY_SECONDS)
+
 fuzz-merge: $(FUZZ_BIN)
 	$(FUZZ_BIN) -merge=1 tests/fuzz/corpus $(FUZZ_DIR)/corpus
 
