@@ -107,7 +107,7 @@ CTEST_SRC := $(wildcard tests/c/test_*.c)
 CTEST_BIN := $(patsubst tests/c/%.c,$(BUILD)/tests/%,$(CTEST_SRC))
 CFLAGS_TEST := $(WARN) $(FPFLAGS) $(OPT) -g $(SANFLAGS) $(DEFS) -Ilibparticle/include -Itests/c
 
-$(BUILD)/tests/%: tests/c/%.c tests/c/check.h $(LIB_A)
+$(BUILD)/tests/%: tests/c/%.c tests/c/check.h tests/c/forge.h $(LIB_A)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_TEST) $< -o $@ $(LIB_A) $(LDLIBS)
 
@@ -378,7 +378,7 @@ MCU_TEST_CFLAGS := $(WARN) $(FPFLAGS) $(MCU_ARCH) $(MCU_SPECS) -O2 -g -DPS_FLOAT
 MCU_STARTUP := tools/mcu/startup.c tools/mcu/mps2-an386.ld
 MCU_FAULT_ELF := $(foreach k,1 2 3 4 5,$(MCU_BUILD)/tools/fault_test-$(k).elf)
 
-$(MCU_BUILD)/tests/%.elf: $(MCU_TEST_DIR)/%.c tests/c/check.h $(MCU_STARTUP) $(MCU_LIB) $(MCU_BUILD)/cflags
+$(MCU_BUILD)/tests/%.elf: $(MCU_TEST_DIR)/%.c tests/c/check.h tests/c/forge.h $(MCU_STARTUP) $(MCU_LIB) $(MCU_BUILD)/cflags
 	@mkdir -p $(dir $@)
 	$(MCU_CC) $(MCU_TEST_CFLAGS) $< $(filter %.c,$(MCU_STARTUP)) -o $@ $(MCU_LIB) $(MCU_LDFLAGS) -lm
 

@@ -19,6 +19,7 @@
  * the program then only says so. */
 #include <stdlib.h>
 #include "check.h"
+#include "forge.h"
 
 #ifndef PS_NO_SNAPSHOT
 
@@ -312,24 +313,6 @@ static size_t save(ps_world *w, unsigned char *buf) {
     return st == PS_OK ? n : 0;
 }
 
-static uint64_t fnv(uint64_t h, const unsigned char *p, size_t n) {
-    for (size_t i = 0; i < n; i++) {
-        h ^= p[i];
-        h *= 0x100000001B3ull;
-    }
-    return h;
-}
-static void put_u64(unsigned char *p, uint64_t v) {
-    for (int i = 0; i < 8; i++) p[i] = (unsigned char)(v >> (8 * i));
-}
-static void put_u32(unsigned char *p, uint32_t v) {
-    for (int i = 0; i < 4; i++) p[i] = (unsigned char)(v >> (8 * i));
-}
-/* Makes the header of buf[0..len) consistent again: payload length and checksum. */
-static void refix(unsigned char *b, size_t len) {
-    put_u64(b + 16, (uint64_t)(len - 32));
-    put_u64(b + 24, fnv(fnv(0xCBF29CE484222325ull, b, 24), b + 32, len - 32));
-}
 
 /* Every live row's id maps back to it; dead ids do not. */
 static int id_map_ok(const ps_world *w) {

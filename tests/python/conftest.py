@@ -25,6 +25,19 @@ if os.environ.get("LP_GSL") == "1" and lp.PRECISION == "double" and not lp.HAVE_
 PYPATH = os.path.dirname(os.path.dirname(os.path.abspath(lp.__file__)))
 
 
+def resealed(b):
+    """Snapshot bytes b made consistent again after forging: the header's payload length
+    and its checksum (FNV-1a 64 of bytes [0, 24) and the payload, from its published
+    definition: offset basis 0xcbf29ce484222325, prime 0x100000001b3)."""
+    b = bytearray(b)
+    b[16:24] = (len(b) - 32).to_bytes(8, "little")
+    h = 0xCBF29CE484222325
+    for x in bytes(b[:24]) + bytes(b[32:]):
+        h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    b[24:32] = h.to_bytes(8, "little")
+    return bytes(b)
+
+
 def state(w):
     """Everything observable about a world's particles, for 'nothing changed' checks."""
     return (len(w), w.state_hash(), w.time, w.steps, w.ids.tobytes(), w.mass.tobytes(),

@@ -16,19 +16,7 @@ import pytest
 import libparticle as lp
 from libparticle import ffi, lib
 
-
-def _fnv(data):
-    h = 0xCBF29CE484222325
-    for b in data:
-        h = ((h ^ b) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return h
-
-
-def _refix(b):
-    """Header payload length and FNV-1a 64 checksum of a forged snapshot (format 2)."""
-    b[16:24] = struct.pack("<Q", len(b) - 32)
-    b[24:32] = struct.pack("<Q", _fnv(bytes(b[:24]) + bytes(b[32:])))
-    return bytes(b)
+from conftest import resealed
 
 
 def _slot_bomb(nslots):
@@ -42,7 +30,7 @@ def _slot_bomb(nslots):
     b = bytearray(w.snapshot())
     b[40:44] = struct.pack("<I", nslots)  # payload: u64 count, then u32 nslots
     b += b"\xff" * (4 * nslots)
-    return _refix(b)
+    return resealed(b)
 
 
 @pytest.mark.parametrize("nslots", [1000, 20000])

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import libparticle as lp
-from conftest import state
+from conftest import resealed, state
 from libparticle import world as lpworld
 
 DT = 1 / 120
@@ -425,19 +425,7 @@ def test_copy_gives_an_independent_world():
 
 # ---- refused restores change nothing -----------------------------------------------------
 
-def _fnv(b):
-    h = 0xCBF29CE484222325
-    for x in b:
-        h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return h
-
-
-def _resealed(b):
-    """b with its checksum recomputed (header bytes 24..32 = FNV-1a 64 of [0, 24) and the
-    payload): damage the checksum does not catch by itself."""
-    b = bytearray(b)
-    b[24:32] = _fnv(bytes(b[:24]) + bytes(b[32:])).to_bytes(8, "little")
-    return bytes(b)
+_resealed = resealed  # conftest: payload length and checksum recomputed
 
 
 def _damaged(data):
