@@ -194,7 +194,7 @@ size_t ps__format(char *out, size_t size, const char *fmt, ...);
  * sub-steps (begin, force, collide, post hooks; ps_world_compute_forces) nothing that
  * changes the world's structure, settings or rows may run; during the emit phase
  * spawning and despawning may (emitters do), the rest still not. A refused call answers
- * PS_ERR_BUSY through ps__busy, which names it. */
+ * PS_ERR_BUSY (PS__ENTER at its top). */
 #define PS__BUSY_EMIT 1
 #define PS__BUSY_STEP 2
 /* The check at the top of a public call: PS_ERR_INVALID_ARG for a NULL world,

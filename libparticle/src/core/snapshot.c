@@ -710,10 +710,10 @@ static ps_status load_heap(ps_world *w, const snap *sn, size_t limit) {
     if (need == 0) need = 1;
     size_t per_row = row_bytes(sn, w->local_only);
     if (need > limit / per_row)
-        return ps__fail(w, PS_ERR_CAPACITY, "snapshot: loading it needs more than %zu bytes of "
-                        "memory (%zu rows of %zu bytes), the limit is %zu (%d x its %zu bytes + "
-                        "what the world holds + %zu; ps_world_load_limit sets another)", limit,
-                        need, per_row, limit, PS_LOAD_BYTES_PER_BYTE, sn->len + SNAP_HEADER,
+        return ps__fail(w, PS_ERR_CAPACITY, "snapshot: loading it needs %zu rows of %zu bytes, "
+                        "more than its memory limit of %zu bytes (%d x its %zu bytes + what the "
+                        "world holds + %zu; ps_world_load_limit sets another)", need, per_row,
+                        limit, PS_LOAD_BYTES_PER_BYTE, sn->len + SNAP_HEADER,
                         (size_t)PS_LOAD_BASE_BYTES);
     if (w->cap > need && w->cap <= limit / 2 / per_row) need = w->cap;
     load_budget budget;
