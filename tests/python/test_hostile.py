@@ -273,3 +273,27 @@ def test_scene_particle_budget(tmp_path):
     assert big.budget()[0] == 200_000_000
     with pytest.raises(lp.SceneError, match="--max-particles"):
         big.build()
+
+
+def test_unknown_gsl_stepper_is_not_called_missing_gsl():
+    """gsl:msadams is a GSL stepper libparticle refuses (docs/integrators.md): in a GSL
+    build the reason is that, not 'needs GSL: this build has none' (what World and the
+    snapshot loader said); an unknown gsl: name is unknown."""
+    w = lp.World()
+    data = bytearray(w.snapshot())
+    at = bytes(data).index(b"verlet")
+    forged = resealed(bytes(data[:at - 4]) + struct.pack("<I", 11) + b"gsl:msadams"
+                      + bytes(data[at + 6:]))
+    with pytest.raises(lp.ParticleError) as e:
+        w.restore(forged)
+    assert isinstance(e.value, lp.UnsupportedError)
+    if lp.HAVE_GSL:
+        assert "needs GSL" not in str(e.value) and "not offered" in str(e.value), e.value
+        with pytest.raises(lp.UnsupportedError) as e2:
+            lp.World(integrator="gsl:msadams")
+        assert "needs GSL" not in str(e2.value) and "not offered" in str(e2.value)
+        with pytest.raises(ValueError, match="unknown"):
+            lp.World(integrator="gsl:zz")
+    else:
+        assert "GSL" in str(e.value)
+    assert w.snapshot() == bytes(data)

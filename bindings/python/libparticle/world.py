@@ -162,9 +162,8 @@ class World:
         st = lib.lp_world_create(d, 0, out)
         if st != lib.PS_OK:
             msg = None
-            if st == lib.PS_ERR_UNSUPPORTED:
-                msg = ("integrator %r needs GSL: this build has none (build with GSL=1 and "
-                       "libgsl-dev installed)" % integrator)
+            if st == lib.PS_ERR_UNSUPPORTED:  # the C library says why, asked again
+                msg = _integrator_refusal(integrator)
             elif st == lib.PS_ERR_NOT_FOUND:
                 raise ValueError("unknown integrator %r" % integrator)
             raise error_for(st, message=msg)
@@ -750,6 +749,23 @@ class World:
         """Makes the world's allocator refuse to hold more than nbytes (0: no limit)."""
         self._mem_limit = _int(nbytes, "nbytes", 0, 2**63 - 1)  # a restore's new heap too
         lib.lp_heap_set_limit(self._heap, self._mem_limit)
+
+
+def _integrator_refusal(name):
+    """Why this build refuses integrator `name` (ps_world_create returns only a status:
+    a one-row world with the default integrator asks for it again and keeps the message)."""
+    d = ffi.new("ps_world_def *")
+    d[0] = lib.ps_world_def_default()
+    d.capacity = 1
+    out = ffi.new("ps_world **")
+    if lib.ps_world_create(d, out) != lib.PS_OK:
+        return None
+    try:
+        if lib.ps_world_set_integrator(out[0], name.encode("ascii")) == lib.PS_OK:
+            return None
+        return ffi.string(lib.ps_world_last_error(out[0])).decode("utf-8", "replace")
+    finally:
+        lib.ps_world_destroy(out[0])
 
 
 def _probe_gsl():

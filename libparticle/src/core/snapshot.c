@@ -742,8 +742,21 @@ static ps_status load_heap(ps_world *w, const snap *sn, size_t limit) {
         if (st == PS_ERR_NOMEM)
             return ps__fail(w, st, "snapshot: the allocator refused the new state (%zu rows)",
                             need);
-        return ps__fail(w, st, "snapshot: cannot create the new state (%zu rows, integrator "
-                        "'%s'): %s", need, sn->integ->name, ps_status_str(st));
+        /* the integrator refused (gsl:msadams, a GSL stepper in a local-only world): a
+         * one-row world with the default integrator asks it again, to say why */
+        ps_world_def probe = ps_world_def_default();
+        probe.capacity = 1;
+        probe.allocator = w->alloc;
+        probe.local_only = w->local_only;
+        ps_world *pw = NULL;
+        if (ps_world_create(&probe, &pw) == PS_OK &&
+            ps_world_set_integrator(pw, sn->integ->name) != PS_OK)
+            ps__fail(w, st, "snapshot: cannot create the new state: %s", ps_world_last_error(pw));
+        else
+            ps__fail(w, st, "snapshot: cannot create the new state (%zu rows, integrator "
+                     "'%s'): %s", need, sn->integ->name, ps_status_str(st));
+        ps_world_destroy(pw);
+        return st;
     }
     for (uint32_t c = PS_COL_BUILTIN; c < sn->ncols && st == PS_OK; c++) {
         char name[PS_COLUMN_NAME];
