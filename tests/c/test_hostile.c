@@ -296,6 +296,41 @@ TEST(refused_add_system_leaves_no_column) {
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
 static unsigned char arena_buf[1u << 20] __attribute__((aligned(64)));
 
+#ifndef PS_NO_FLUID
+/* ps_add_fluid and ps_add_plane in an arena short of room, at every size of
+ * def.arena_extra in turn: a refusal leaves the world's bytes as they were (the columns
+ * its create added are gone), and the arena gets its bytes back (the same call succeeds
+ * once there is room, at the same size as a fresh world's). */
+TEST(refused_add_system_in_a_short_arena) {
+    int refused = 0, added = 0;
+    for (size_t extra = 0; extra <= 65536 && added < 2; extra += 512) {
+        added = 0;
+        ps_world_def a = ps_world_def_default();
+        a.capacity = 32;
+        a.arena_extra = extra;
+        size_t bytes = ps_world_bytes(&a);
+        ps_world *t = NULL;
+        if (bytes > sizeof arena_buf || ps_world_init(arena_buf, bytes, &a, &t) != PS_OK) break;
+        ps_fluid_def fd = ps_fluid_def_default();
+        ps_plane_def pd = ps_plane_def_default();
+        for (int kind = 0; kind < 2 && added == kind; kind++) {
+            size_t bn = save(t, snap_b);
+            ps_status st = kind == 0 ? ps_add_fluid(t, &fd, NULL) : ps_add_plane(t, &pd, NULL);
+            if (st == PS_OK) {
+                added++;
+                continue;
+            }
+            refused++;
+            CHECK(st == PS_ERR_CAPACITY, "%s", ps_status_str(st));
+            CHECK(unchanged(t, snap_b, bn), "refused %s (arena_extra %zu) changed the world",
+                  kind ? "ps_add_plane" : "ps_add_fluid", extra);
+        }
+        ps_world_destroy(t);
+    }
+    CHECK(added >= 2 && refused > 2, "added %d after %d refusals", added, refused);
+}
+#endif
+
 /* An arena load refused for room (PS_ERR_CAPACITY) at every size of def.arena_extra:
  * the snapshot has two plugin columns and an integrator with more scratch (rk4), so the
  * old loader's column check passed before the integrator took the room. */
@@ -441,6 +476,9 @@ int main(void) {
 #endif
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
     RUN(refused_arena_load_leaves_no_column);
+#ifndef PS_NO_FLUID
+    RUN(refused_add_system_in_a_short_arena);
+#endif
 #endif
     RUN(hooks_calling_back_get_busy);
     END();
