@@ -74,8 +74,18 @@ SRC := $(if $(filter 1,$(USE_GSL)),$(SRC_ALL),$(filter-out libparticle/src/integ
 OBJ := $(patsubst libparticle/src/%.c,$(BUILD)/obj/%.o,$(SRC))
 HDR := $(wildcard libparticle/include/particle/*.h libparticle/src/*/*.h)
 
+# the version is the headers' (include/particle/version.h); 0.x: the ABI is that of a
+# minor version, so the SONAME carries major and minor
+VERSION := $(shell sed -n 's/^\#define PS_VERSION_STRING "\(.*\)"/\1/p' libparticle/include/particle/version.h)
+VERSION_MAJOR := $(word 1,$(subst ., ,$(VERSION)))
+VERSION_MINOR := $(word 2,$(subst ., ,$(VERSION)))
+SONAME := libparticle.so.$(VERSION_MAJOR).$(VERSION_MINOR)
+SO_FILE := libparticle.so.$(VERSION)
+PUB_HDR := $(wildcard libparticle/include/particle/*.h)
+
 LIB_A := $(BUILD)/libparticle.a
-LIB_SO := $(BUILD)/libparticle.so
+LIB_SO := $(BUILD)/$(SO_FILE)
+EXPORTS := $(BUILD)/libparticle.map
 
 .PHONY: all lib test test-c test-python demo bench python deps venv clean print-build
 
@@ -94,11 +104,62 @@ $(LIB_A): $(OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(LIB_SO): $(OBJ)
-	$(CC) -shared $(SANFLAGS) -o $@ $^ $(LDLIBS)
+# the shared library exports exactly the public API: the symbols the public headers name
+# (tools/install/exports.sh writes the version script; make install-test checks it)
+$(EXPORTS): $(OBJ) $(PUB_HDR) tools/install/exports.sh
+	tools/install/exports.sh $@ nm $(PUB_HDR) -- $(OBJ)
+$(LIB_SO): $(OBJ) $(EXPORTS)
+	$(CC) -shared $(SANFLAGS) -Wl,-soname,$(SONAME) -Wl,--version-script=$(EXPORTS) -o $@ $(OBJ) $(LDLIBS)
+	ln -sf $(SO_FILE) $(BUILD)/$(SONAME)
+	ln -sf $(SO_FILE) $(BUILD)/libparticle.so
 
 print-build:
 	@echo $(BUILD)
+
+# ---- install (make install PREFIX=... [DESTDIR=...]) ------------------------------
+#   $(PREFIX)/include/particle/*.h, $(PREFIX)/lib/libparticle.a, libparticle.so.X.Y.Z
+#   with its SONAME link and libparticle.so, lib/pkgconfig/libparticle.pc (GSL in
+#   Requires.private when built with it) and lib/cmake/libparticle/ (find_package:
+#   libparticle::libparticle, ::shared, ::static). Of the configuration the switches
+#   select (PRECISION=float installs headers users must compile with -DPS_FLOAT: the .pc
+#   file and the CMake targets carry it).
+PREFIX ?= /usr/local
+DESTDIR ?=
+LIBDIR := $(PREFIX)/lib
+INCLUDEDIR := $(PREFIX)/include
+PKG_SUBST = sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' \
+    -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' -e 's|@VERSION@|$(VERSION)|g' \
+    -e 's|@MAJOR@|$(VERSION_MAJOR)|g' -e 's|@MINOR@|$(VERSION_MINOR)|g' \
+    -e 's|@PRECISION@|$(PRECISION)|g' -e 's|@USE_GSL@|$(USE_GSL)|g' \
+    -e 's|@CFLAGS_DEFS@|$(if $(PREC_DEF), $(PREC_DEF))|g' -e 's|@CMAKE_DEFS@|$(if $(PREC_DEF),PS_FLOAT)|g' \
+    -e 's|@REQUIRES_PRIVATE@|$(if $(filter 1,$(USE_GSL)),gsl)|g' \
+    -e 's|@GSL_NOTE@|$(if $(filter 1,$(USE_GSL)), and GSL)|g' \
+    -e 's|@STATIC_LIBS@|$(subst $(mcu_space),;,$(strip $(GSL_LIBS) -lm))|g' \
+    -e 's|@CMAKE_TO_PREFIX@|../../..|g' -e 's|@LIBREL@|lib|g' \
+    -e 's|@SO_FILE@|$(SO_FILE)|g' -e 's|@SONAME@|$(SONAME)|g'
+.PHONY: install install-test
+$(BUILD)/pkg/%: tools/install/%.in $(FLAGS_FILE) Makefile
+	@mkdir -p $(dir $@)
+	$(PKG_SUBST) $< > $@
+install: $(LIB_A) $(LIB_SO) $(BUILD)/pkg/libparticle.pc $(BUILD)/pkg/libparticle-config.cmake \
+    $(BUILD)/pkg/libparticle-config-version.cmake
+	install -d $(DESTDIR)$(INCLUDEDIR)/particle $(DESTDIR)$(LIBDIR)/pkgconfig \
+	    $(DESTDIR)$(LIBDIR)/cmake/libparticle
+	install -m 644 $(PUB_HDR) $(DESTDIR)$(INCLUDEDIR)/particle/
+	install -m 644 $(LIB_A) $(DESTDIR)$(LIBDIR)/
+	install -m 755 $(LIB_SO) $(DESTDIR)$(LIBDIR)/
+	ln -sf $(SO_FILE) $(DESTDIR)$(LIBDIR)/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libparticle.so
+	install -m 644 $(BUILD)/pkg/libparticle.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	install -m 644 $(BUILD)/pkg/libparticle-config.cmake $(BUILD)/pkg/libparticle-config-version.cmake \
+	    $(DESTDIR)$(LIBDIR)/cmake/libparticle/
+
+# installs into a scratch prefix and builds the consumers of tests/install/ with
+# pkg-config and with CMake, each linked statically and dynamically; checks the exported
+# symbols and the ABI guard (tests/install/run.sh)
+install-test: $(LIB_A) $(LIB_SO)
+	@tests/install/run.sh "$(BUILD)/install-test" "$(MAKE) --no-print-directory" "$(CC)" \
+	    "PRECISION=$(PRECISION) GSL=$(GSL) SANITIZE=$(SANITIZE) OPT=$(OPT) BUILD_ROOT=$(BUILD_ROOT)"
 
 # ---- C tests --------------------------------------------------------------------
 CTEST_SRC := $(wildcard tests/c/test_*.c)
@@ -218,8 +279,8 @@ clean:
 # ps_cloth), PS_COLLIDE_PLANES_ONLY (collide.h: no spheres, no boxes).
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
 # + gravity, drag, wind, springs, planes: the goal configuration, MCU_GOAL_PLUGINS with
-# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24316: met, 260 to
-# spare (core 10686, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
+# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24376: met, 200 to
+# spare (core 10746, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
 # drag 224; the neighbour grid, src/spatial, is not part of it: none of these plugins
 # uses it). make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
 MCU_TEXT_BUDGET ?= 64706

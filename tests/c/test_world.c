@@ -1021,6 +1021,41 @@ TEST(failed_step_rolls_back) {
     }
 }
 
+/* The ABI guard (world.h, PS_ABI): a def recorded by headers of another ps_real or
+ * another minor version is refused by every world constructor before any other field
+ * is read, and ps_world_def_fill writes nothing but def->abi for it (the layout of the
+ * caller's struct is unknown then). */
+TEST(abi_guard) {
+    ps_world *w = (ps_world *)&w; /* must stay untouched */
+    ps_world *const sentinel = w;
+    static unsigned char buf[1 << 12] __attribute__((aligned(64)));
+    ps_world_def d = ps_world_def_default();
+    CHECK(d.abi == PS_ABI, "the macro records the headers' ABI");
+    CHECK((ps_world_def_default)().abi == PS_ABI, "the function records the library's");
+    CHECK(strcmp(ps_version(), PS_VERSION_STRING) == 0, "version %s", ps_version());
+    CHECK(ps_version_number() == PS_VERSION_NUMBER, "version number %d", ps_version_number());
+    CHECK(strcmp(ps_status_str(PS_ERR_ABI), "PS_ERR_ABI") == 0, "status name");
+    /* sizeof(ps_real) 4 <-> 8 is bits 14 and 15 of the tag; the next minor version */
+    const uint32_t others[3] = {PS_ABI ^ (0xCu << 12), PS_ABI + (1u << 16), 0};
+    for (int i = 0; i < 3; i++) {
+        memset(&d, 0xAB, sizeof d);
+        ps_world_def_fill(&d, others[i]);
+        CHECK(d.abi == others[i], "fill records the caller's tag %d", i);
+        unsigned char rest[sizeof d];
+        memset(rest, 0xAB, sizeof rest);
+        CHECK(memcmp((unsigned char *)&d + sizeof d.abi, rest, sizeof d - sizeof d.abi) == 0,
+              "fill wrote past abi for a foreign tag %d", i);
+        CHECK_STATUS(ps_world_create(&d, &w), PS_ERR_ABI);
+        CHECK_STATUS(ps_world_init(buf, sizeof buf, &d, &w), PS_ERR_ABI);
+        CHECK(ps_world_bytes(&d) == 0, "bytes of a foreign def %d", i);
+    }
+    CHECK(w == sentinel, "out untouched");
+    d = ps_world_def_default();
+    w = test_world(&d);
+    CHECK(w != NULL, "the headers' own def is accepted");
+    test_world_free(w);
+}
+
 int main(void) {
     RUN(spawn_single_and_batch);
     RUN(despawn_keeps_data_with_ids);
@@ -1032,6 +1067,7 @@ int main(void) {
     RUN(arena_full);
     RUN(local_only_worlds);
     RUN(bad_defs);
+    RUN(abi_guard);
     RUN(bad_arguments_change_nothing);
     RUN(nonfinite_guard);
     RUN(failed_step_rolls_back);

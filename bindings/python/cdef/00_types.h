@@ -20,7 +20,8 @@ typedef enum ps_status {
     PS_ERR_INTEGRATOR,
     PS_ERR_CALLBACK,
     PS_ERR_CORRUPT,
-    PS_ERR_NOT_FOUND
+    PS_ERR_NOT_FOUND,
+    PS_ERR_ABI
 } ps_status;
 
 #define PS_STATUS_COUNT ...
@@ -33,3 +34,5 @@ typedef struct ps_allocator {
 
 const char *ps_status_str(ps_status status);
 size_t ps_real_bytes(void);
+const char *ps_version(void);
+int ps_version_number(void);

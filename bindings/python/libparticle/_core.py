@@ -91,6 +91,10 @@ class NotFoundError(ParticleError, LookupError):
     """PS_ERR_NOT_FOUND: no such name (integrator, system class, column)."""
 
 
+class AbiError(ParticleError, ImportError):
+    """PS_ERR_ABI: the extension was compiled against other headers than its library."""
+
+
 _BY_STATUS = {
     lib.PS_ERR_INVALID_ARG: InvalidArgumentError,
     lib.PS_ERR_STALE_ID: StaleIdError,
@@ -102,6 +106,7 @@ _BY_STATUS = {
     lib.PS_ERR_CALLBACK: CallbackError,
     lib.PS_ERR_CORRUPT: CorruptError,
     lib.PS_ERR_NOT_FOUND: NotFoundError,
+    lib.PS_ERR_ABI: AbiError,
 }
 
 

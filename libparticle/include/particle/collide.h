@@ -63,7 +63,11 @@
  * builds, docs/mcu.md): planes only; the sphere and box code is compiled out, and
  * ps_add_sphere, ps_add_box (and ps_world_add_system with ps_sphere_class or ps_box_class)
  * answer PS_ERR_UNSUPPORTED with a message saying so, adding nothing;
- * ps_find_system_class("sphere") and ("box") answer NULL. */
+ * ps_find_system_class("sphere") and ("box") answer NULL.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_COLLIDE_H
 #define PARTICLE_COLLIDE_H
 

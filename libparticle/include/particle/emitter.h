@@ -40,7 +40,11 @@
  * to def.arena_extra for the first emitter (the column is shared by all of them) and
  * ps_emitter_arena_bytes(0) for each further one.
  *
- * In the minimal (MCU) build unless -DPS_NO_EMITTER. */
+ * In the minimal (MCU) build unless -DPS_NO_EMITTER.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_EMITTER_H
 #define PARTICLE_EMITTER_H
 

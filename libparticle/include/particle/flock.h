@@ -26,7 +26,11 @@
  * modes) are rejected and change nothing. Save/restore: the parameters are the whole
  * state. In the MCU build unless -DPS_NO_FLOCK; no GSL needed.
  *
- * Arena worlds: add ps_flock_bytes(&def, capacity) to def.arena_extra per flock. */
+ * Arena worlds: add ps_flock_bytes(&def, capacity) to def.arena_extra per flock.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_FLOCK_H
 #define PARTICLE_FLOCK_H
 

@@ -56,7 +56,11 @@
  * viscosity, NaN or infinite values, gamma outside [1, 16], dim not 2 or 3, unknown
  * kernel) are rejected and change nothing. Save/restore: the parameters are the whole
  * state. In the MCU build unless -DPS_NO_FLUID (no GSL, no heap needed: arena worlds
- * add ps_fluid_bytes() to def.arena_extra). */
+ * add ps_fluid_bytes() to def.arena_extra).
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_FLUID_H
 #define PARTICLE_FLUID_H
 

@@ -21,7 +21,12 @@
  * id), so k-nearest sets are unique and deterministic.
  *
  * Memory comes from the world (ps_world_alloc): in an arena world a grid takes
- * ps_grid_bytes(capacity, flags) bytes of def.arena_extra. */
+ * ps_grid_bytes(capacity, flags) bytes of def.arena_extra.
+ *
+ * Thread safety: a grid belongs to its world (its memory is the world's): build and
+ * query it on the thread that uses the world, never while another call on that world
+ * runs. Queries take a const grid but report failures in the world's last error, so
+ * they count as calls on the world too: none is safe concurrently with another. */
 #ifndef PARTICLE_GRID_H
 #define PARTICLE_GRID_H
 

@@ -20,7 +20,11 @@
  * particle and the pointer. The state takes ps_mouse_arena_bytes() of an arena world's
  * def.arena_extra.
  *
- * In the minimal (MCU) build unless -DPS_NO_MOUSE. */
+ * In the minimal (MCU) build unless -DPS_NO_MOUSE.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_MOUSE_H
 #define PARTICLE_MOUSE_H
 

@@ -1,7 +1,12 @@
-/* libparticle — umbrella header. */
+/* libparticle — umbrella header.
+ *
+ * Thread safety: one world per thread; different worlds may run on different
+ * threads at once; no two calls on one world may run at the same time (world.h).
+ * Each header says the same for its part. */
 #ifndef PARTICLE_PARTICLE_H
 #define PARTICLE_PARTICLE_H
 
+#include "version.h"
 #include "types.h"
 #include "world.h"
 #include "system.h"
@@ -14,9 +19,5 @@
 #include "collide.h"
 #include "emitter.h"
 #include "fluid.h"
-
-#define PS_VERSION_MAJOR 0
-#define PS_VERSION_MINOR 1
-#define PS_VERSION_PATCH 0
 
 #endif

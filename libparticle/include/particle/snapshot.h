@@ -9,7 +9,10 @@
  * a compile error, not a surprise at run time); the two stream types stay, for the
  * save/load members of ps_system_class, which a class then leaves NULL. A plugin's own
  * hooks go under #ifndef PS_NO_SNAPSHOT, as the built-in plugins' do. The library and
- * everything built on it must agree on the switch. */
+ * everything built on it must agree on the switch.
+ *
+ * Thread safety: saving reads the world and loading changes it: either one runs only
+ * while no other call on that world runs. A snapshot's bytes are the caller's. */
 #ifndef PARTICLE_SNAPSHOT_H
 #define PARTICLE_SNAPSHOT_H
 

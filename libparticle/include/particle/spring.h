@@ -30,7 +30,11 @@
  * In the minimal (MCU) build unless -DPS_NO_SPRING (which also removes the builders).
  * -DPS_NO_SPRING_BUILDERS (firmware builds, docs/mcu.md) keeps the spring force and
  * compiles out the builders below (src/systems/spring_builders.c): ps_chain, ps_cloth
- * and the rest of the builders section do not exist then (not declared). */
+ * and the rest of the builders section do not exist then (not declared).
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_SPRING_H
 #define PARTICLE_SPRING_H
 

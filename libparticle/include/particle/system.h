@@ -18,7 +18,12 @@
  *                        it joins every force evaluation after the PS_PHASE_LATE_FORCE ones
  *   PS_PHASE_POST        deferred removals, statistics, user hooks
  * Within a phase, systems run in the order they were added (removing one does not
- * reorder the rest), so results never depend on memory layout. */
+ * reorder the rest), so results never depend on memory layout.
+ *
+ * Thread safety: a system's callbacks run on the thread that called ps_world_step (or
+ * the call that triggered them), one at a time: a plugin needs no locks of its own
+ * unless it shares state between worlds. No ps_system_* call may run concurrently
+ * with another call on the same world. */
 #ifndef PARTICLE_SYSTEM_H
 #define PARTICLE_SYSTEM_H
 

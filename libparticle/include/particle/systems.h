@@ -1,6 +1,10 @@
 /* libparticle — the built-in force systems: one def struct, one default function and
  * one ps_add_* per plugin. Each is also a ps_system_class (ps_find_system_class(name)).
- * All of them are in the minimal (MCU) build unless its plugin switch leaves them out. */
+ * All of them are in the minimal (MCU) build unless its plugin switch leaves them out.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
 #ifndef PARTICLE_SYSTEMS_H
 #define PARTICLE_SYSTEMS_H
 

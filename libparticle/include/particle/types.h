@@ -2,12 +2,17 @@
  *
  * Precision: ps_real is double unless the library and its users are compiled with
  * -DPS_FLOAT (the minimal/MCU build). ps_real_bytes() tells at run time which one a
- * built library uses, so a binding can refuse a mismatch. */
+ * built library uses, so a binding can refuse a mismatch; ps_world_create refuses a
+ * program compiled with the other one (PS_ERR_ABI, world.h).
+ *
+ * Thread safety: ps_status_str and ps_real_bytes may be called from any thread. */
 #ifndef PARTICLE_TYPES_H
 #define PARTICLE_TYPES_H
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "version.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -41,10 +46,12 @@ typedef enum ps_status {
     PS_ERR_INTEGRATOR,   /* the ODE solver failed */
     PS_ERR_CALLBACK,     /* a user callback (e.g. a Python force) reported an error */
     PS_ERR_CORRUPT,      /* snapshot bytes are damaged, truncated or of another version */
-    PS_ERR_NOT_FOUND     /* no such name (integrator, system class, column) */
+    PS_ERR_NOT_FOUND,    /* no such name (integrator, system class, column) */
+    PS_ERR_ABI           /* the program was compiled with other headers or another ps_real
+                            than the library (world.h: ps_world_def.abi) */
 } ps_status;
 
-#define PS_STATUS_COUNT 11
+#define PS_STATUS_COUNT 12
 
 /* Host allocator (sokol style): alloc must return memory aligned to `align` (a power
  * of two, at most 64) or NULL; free receives the size that was asked for. */

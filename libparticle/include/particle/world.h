@@ -1,7 +1,12 @@
 /* libparticle — the world: particles as entities, their component columns, the step.
  *
  * Every function that can fail returns a ps_status and, on failure, changes nothing
- * and leaves a message in ps_world_last_error(). Nothing here aborts, exits or prints. */
+ * and leaves a message in ps_world_last_error(). Nothing here aborts, exits or prints.
+ *
+ * Thread safety: a world belongs to one thread at a time. Different worlds may be used
+ * from different threads at once (the library has no global mutable state). On one
+ * world, no two calls may run at the same time, not even two that only read: none of
+ * them takes a lock. ps_world_def_default and ps_world_bytes may run on any thread. */
 #ifndef PARTICLE_WORLD_H
 #define PARTICLE_WORLD_H
 
@@ -16,7 +21,20 @@ typedef struct ps_world ps_world;
 /* Every system acts where (particle groups & system group) != 0. */
 #define PS_GROUP_ALL 0xFFFFFFFFu
 
+/* The ABI a program is compiled for: the headers' major and minor version, sizeof(ps_real)
+ * and sizeof(ps_world_def). ps_world_def_default() records it in def.abi (as a macro,
+ * it is compiled into the caller), and ps_world_create, ps_world_init and
+ * ps_world_bytes refuse a def whose abi is not the library's: PS_ERR_ABI (0 bytes),
+ * before they read anything else of it. So a program built with -DPS_FLOAT against a
+ * double library, or with the headers of another minor version, fails cleanly at its
+ * first ps_world_create instead of crashing later. Every other call needs a world, so
+ * no call with a mismatched layout is reached. (Other *_def_default() functions return
+ * their structs by value: create the world first.) */
+#define PS_ABI ((uint32_t)PS_VERSION_MAJOR << 24 | (uint32_t)PS_VERSION_MINOR << 16 | \
+                (uint32_t)sizeof(ps_real) << 12 | ((uint32_t)sizeof(struct ps_world_def) & 0xFFFu))
+
 typedef struct ps_world_def {
+    uint32_t abi;           /* PS_ABI of the caller's headers: set by ps_world_def_default(); keep it */
     size_t capacity;        /* rows reserved at creation (heap: grows later; arena: fixed). Default 1024 */
     const char *integrator; /* "euler" | "symplectic_euler" | "verlet" | "rk4" | "gsl:..." ; default "verlet" */
     int substeps;           /* sub-steps per ps_world_step when it is passed 0; default 1 */
@@ -39,7 +57,19 @@ typedef struct ps_world_def {
  * Adding a force system that is not local, or choosing a GSL integrator, then answers
  * PS_ERR_UNSUPPORTED and changes nothing. */
 
+/* The defaults, with def.abi = PS_ABI. In a program this is a macro that fills the
+ * def through ps_world_def_fill with the program's PS_ABI; the function itself (for
+ * bindings that cannot use macros, e.g. through dlopen) records the library's. */
 ps_world_def ps_world_def_default(void);
+/* The defaults into *def if abi == PS_ABI of the library; else only def->abi = abi (the
+ * first member, at the same place in every layout), which ps_world_create refuses. */
+void ps_world_def_fill(ps_world_def *def, uint32_t abi);
+static inline ps_world_def ps_world_def_default_inline(void) {
+    ps_world_def d;
+    ps_world_def_fill(&d, PS_ABI);
+    return d;
+}
+#define ps_world_def_default() ps_world_def_default_inline()
 
 /* Heap world. *out is set only on PS_OK. */
 ps_status ps_world_create(const ps_world_def *def, ps_world **out);

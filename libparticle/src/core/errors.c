@@ -6,7 +6,7 @@
 static const char *const status_names[PS_STATUS_COUNT] = {
     "PS_OK",           "PS_ERR_INVALID_ARG", "PS_ERR_STALE_ID",   "PS_ERR_CAPACITY",
     "PS_ERR_NONFINITE", "PS_ERR_NOMEM",      "PS_ERR_UNSUPPORTED", "PS_ERR_INTEGRATOR",
-    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND"};
+    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND", "PS_ERR_ABI"};
 
 const char *ps_status_str(ps_status status) {
     if ((unsigned)status >= PS_STATUS_COUNT) return "PS_ERR_UNKNOWN";
@@ -14,6 +14,9 @@ const char *ps_status_str(ps_status status) {
 }
 
 size_t ps_real_bytes(void) { return sizeof(ps_real); }
+
+const char *ps_version(void) { return PS_VERSION_STRING; }
+int ps_version_number(void) { return PS_VERSION_NUMBER; }
 
 typedef struct sink {
     char *out;

@@ -10,9 +10,10 @@ static const char *const builtin_name[PS_COL_BUILTIN] = {
 
 #define CHUNK_SCRATCH_BYTES ((size_t)(1 + PS_MAX_SCRATCH) * PS_CHUNK * sizeof(ps_vec3))
 
-ps_world_def ps_world_def_default(void) {
+ps_world_def (ps_world_def_default)(void) {
     ps_world_def d;
     memset(&d, 0, sizeof d);
+    d.abi = PS_ABI;
     d.capacity = 1024;
     d.integrator = "verlet";
     d.substeps = 1;
@@ -22,11 +23,18 @@ ps_world_def ps_world_def_default(void) {
     return d;
 }
 
+void ps_world_def_fill(ps_world_def *def, uint32_t abi) {
+    if (!def) return;
+    if (abi == PS_ABI) *def = (ps_world_def_default)();
+    else def->abi = abi; /* another layout: touch nothing else */
+}
+
 /* ---- validation and layout -------------------------------------------------- */
 
 static ps_status check_def(const ps_world_def *def, char *msg, size_t n,
                            const ps_integrator_class **ic) {
     if (!def) { ps__format(msg, n, "world def is NULL"); return PS_ERR_INVALID_ARG; }
+    if (def->abi != PS_ABI) return PS_ERR_ABI; /* read nothing else of another layout */
     if (def->capacity == 0 || def->capacity > 0x7FFFFFFFu) {
         ps__format(msg, n, "capacity must be in [1, 2^31), got %zu", def->capacity);
         return PS_ERR_INVALID_ARG;
