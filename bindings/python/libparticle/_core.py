@@ -91,6 +91,10 @@ class NotFoundError(ParticleError, LookupError):
     """PS_ERR_NOT_FOUND: no such name (integrator, system class, column)."""
 
 
+class AbiError(ParticleError, ImportError):
+    """PS_ERR_ABI: the extension was compiled against other headers than its library."""
+
+
 class BusyError(ParticleError, RuntimeError):
     """PS_ERR_BUSY: a call that changes the world, made from inside a step or force
     evaluation (a PythonForce callback, a C hook): see system.h."""
@@ -107,6 +111,7 @@ _BY_STATUS = {
     lib.PS_ERR_CALLBACK: CallbackError,
     lib.PS_ERR_CORRUPT: CorruptError,
     lib.PS_ERR_NOT_FOUND: NotFoundError,
+    lib.PS_ERR_ABI: AbiError,
     lib.PS_ERR_BUSY: BusyError,
 }
 

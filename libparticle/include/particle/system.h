@@ -41,7 +41,12 @@
  *     ps_system_set_params, ps_world_add_column, ps_world_save, ps_world_save_size (0),
  *     ps_world_load*, ps_world_set_integrator, ps_world_set_guard, and -- except from an
  *     emit hook -- the spawn, despawn and reserve calls above.
- * ps_world_destroy must never be called from a hook. */
+ * ps_world_destroy must never be called from a hook.
+ *
+ * Thread safety: a system's callbacks run on the thread that called ps_world_step (or
+ * the call that triggered them), one at a time: a plugin needs no locks of its own
+ * unless it shares state between worlds. No ps_system_* call may run concurrently
+ * with another call on the same world. */
 #ifndef PARTICLE_SYSTEM_H
 #define PARTICLE_SYSTEM_H
 

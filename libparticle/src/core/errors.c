@@ -6,7 +6,8 @@
 static const char *const status_names[PS_STATUS_COUNT] = {
     "PS_OK",           "PS_ERR_INVALID_ARG", "PS_ERR_STALE_ID",   "PS_ERR_CAPACITY",
     "PS_ERR_NONFINITE", "PS_ERR_NOMEM",      "PS_ERR_UNSUPPORTED", "PS_ERR_INTEGRATOR",
-    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND",  "PS_ERR_BUSY"};
+    "PS_ERR_CALLBACK", "PS_ERR_CORRUPT",     "PS_ERR_NOT_FOUND",  "PS_ERR_ABI",
+    "PS_ERR_BUSY"};
 
 const char *ps_status_str(ps_status status) {
     if ((unsigned)status >= PS_STATUS_COUNT) return "PS_ERR_UNKNOWN";
@@ -20,6 +21,9 @@ ps_status ps__enter(ps_world *w, int allow) {
     if (w->busy > allow) return ps__fail(w, PS_ERR_BUSY, "busy: not from a hook");
     return PS_OK;
 }
+
+const char *ps_version(void) { return PS_VERSION_STRING; }
+int ps_version_number(void) { return PS_VERSION_NUMBER; }
 
 typedef struct sink {
     char *out;
