@@ -15,6 +15,8 @@ static void null_everything(void) {
     /* types.h, defaults */
     CHECK(ps_status_str((ps_status)999) != NULL, "status string");
     CHECK(ps_real_bytes() == sizeof(ps_real), "real bytes");
+    CHECK(ps_version() != NULL && ps_version_number() > 0, "version");
+    ps_world_def_fill(NULL, PS_ABI);
     NOCRASH(ps_world_def_default());
     NOCRASH(ps_gravity_def_default());
     NOCRASH(ps_drag_def_default());
