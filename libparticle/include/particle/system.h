@@ -32,15 +32,16 @@
  *     and its plugin columns. Also allowed, though they make the result depend on the
  *     order of the hooks (they take effect at once): the per-particle setters
  *     (ps_set_mass, ps_set_pinned, ps_set_groups), ps_world_set_time, _set_substeps
- *     (from the next step), _set_tolerances, ps_system_set_weight, _set_group,
- *     _set_enabled (from the next step's plan);
+ *     (from the next step), _set_tolerances, _set_guard (from the next step),
+ *     ps_system_set_weight, _set_group, _set_enabled (from the next step's plan),
+ *     ps_world_add_column (a new column moves no other);
  *   - from an emit hook (PS_PHASE_EMIT) also: ps_spawn, ps_spawn_batch, ps_despawn,
  *     ps_despawn_batch, ps_world_reserve;
  *   - refused with PS_ERR_BUSY from any hook, and nothing changes: ps_world_step,
  *     ps_world_compute_forces, ps_world_add_system, ps_world_remove_system,
- *     ps_system_set_params, ps_world_add_column, ps_world_save, ps_world_save_size (0),
- *     ps_world_load*, ps_world_set_integrator, ps_world_set_guard, and -- except from an
- *     emit hook -- the spawn, despawn and reserve calls above.
+ *     ps_system_set_params, ps_world_save, ps_world_save_size (0), ps_world_load*,
+ *     ps_world_set_integrator, and -- except from an emit hook -- the spawn, despawn and
+ *     reserve calls above.
  * ps_world_destroy must never be called from a hook.
  *
  * Thread safety: a system's callbacks run on the thread that called ps_world_step (or

@@ -287,7 +287,8 @@ ps_status ps__ensure_scratch(ps_world *w, const ps_integrator_class *ic) {
 }
 
 ps_status ps_world_set_guard(ps_world *w, int on) {
-    PS__ENTER(w, 0);
+    if (!w) return PS_ERR_INVALID_ARG; /* (from a hook too: the step keeps its own flag, and
+                                          the backup, once made, never moves) */
     on = on ? 1 : 0;
     if (on && !w->scr.bx) {
         ps_vec3 *bx = (ps_vec3 *)ps__alloc(w, w->cap * sizeof(ps_vec3));
@@ -590,8 +591,8 @@ ps_status ps_world_find_column(const ps_world *w, const char *name, int *out_ind
 }
 
 ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, int *out_index) {
-    if (!w || !name || !out_index) return PS_ERR_INVALID_ARG;
-    PS__ENTER(w, 0);
+    if (!w || !name || !out_index) return PS_ERR_INVALID_ARG; /* (from a hook too: a new
+                                          column moves no other) */
     size_t len = strlen(name);
     if (len == 0 || len >= PS_COLUMN_NAME)
         return ps__fail(w, PS_ERR_INVALID_ARG, "column name must have 1 to %d characters",
@@ -652,8 +653,7 @@ uint64_t ps_world_random_u64(ps_world *w) {
     return r;
 }
 
-ps_real ps_world_random_real(ps_world *w) {
-    if (!w) return 0;
+ps_real ps_world_random_real(ps_world *w) { /* (NULL: ps_world_random_u64 answers 0) */
 #ifdef PS_FLOAT
     return (ps_real)(ps_world_random_u64(w) >> 40) * (PS_R(1.0) / 16777216);
 #else
