@@ -321,3 +321,16 @@ def test_bad_arguments():
         lp.ensemble.run(BOUNCE, workers=0)
     with pytest.raises(lp.ensemble.EnsembleError, match="plot"):
         lp.ensemble.run(BOUNCE, plot="rebound")  # no out, nothing swept
+
+
+def test_progress_bar_counts_members(tmp_path, capsys):
+    out = str(tmp_path / "p")
+    lp.ensemble.run(BOUNCE, params={"plane.restitution": [0.3, 0.6, 0.9]}, steps=3,
+                    executor="serial", out=out, progress=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "member" in err, err
+    # a rerun starts the bar at the members already complete
+    lp.ensemble.run(BOUNCE, params={"plane.restitution": [0.3, 0.6, 0.9, 1.0]}, steps=3,
+                    executor="serial", out=out, progress=True)
+    err = capsys.readouterr().err
+    assert "3/4" in err and "4/4" in err, err

@@ -901,7 +901,8 @@ def run(scene, params=None, seeds=None, steps=None, dt=None, executor="process",
         class _Bar(tqdm):
             monitor_interval = 0  # no monitor thread: the process pool may fork
         bar = _Bar(total=len(specs), initial=len(skipped), unit="member",
-                   desc="%s (%s)" % (specs[0]["scene_name"], executor), leave=False)
+                   desc="%s (%s)" % (specs[0]["scene_name"], executor), leave=False,
+                   mininterval=0, miniters=1)  # a member is a while: show each one
     manifest("running")
     state = "interrupted"
     results = _BACKENDS[executor](todo, min(workers, len(todo)), address, retries) \
