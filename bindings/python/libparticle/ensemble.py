@@ -756,8 +756,7 @@ def _ray(jobs, workers, address, retries):
         if address is None:
             _ray_local_init(ray, workers)
         else:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+            ray.init(address=address)
         started = True
     remote = ray.remote(num_cpus=1, max_retries=retries)(_run_member)
     refs = {}
