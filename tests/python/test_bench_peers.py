@@ -12,13 +12,14 @@ of each problem at a tiny size, with no peer package (those live in .venv-peers,
   (34 x 67 fluid particles), and libparticle's column, at dx = 0.1, collapses (the
   front advances) with a finite state;
 * granular: the scene fits its box and the libparticle side reports itself not done
-  while lp.Contacts (issue 18) does not exist.
-Tolerances are exact (bit-for-bit or integer counts) except the unit steps (1e-12)."""
+  while lp.Contacts (issue 18) does not exist; once it does, it runs and keeps every
+  circle in the box.
+Tolerances are exact (bit-for-bit or integer counts) except the unit steps (1e-12;
+1e-5 in the float build)."""
 import os
 import sys
 
 import numpy as np
-import pytest
 
 PEERS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "tools", "bench",
                      "peers")
@@ -69,8 +70,10 @@ def test_sph_quick_collapses():
     assert r["Z"][-1] > r["Z"][0] + 0.05
 
 
-def test_granular_scene_and_not_done():
-    if hasattr(granular.lp, "Contacts"):
-        pytest.skip("lp.Contacts exists: the benchmark's libparticle side now runs")
+def test_granular_scene_and_libparticle_side():
     assert granular.main(["--quick"]) == 0
-    assert granular.libparticle_side(100, 5) is None
+    r = granular.libparticle_side(100, 5)
+    if hasattr(granular.lp, "Contacts"):  # issue 18 landed: the side runs, keeps the box
+        assert r is not None and r["inside"] == 1.0
+    else:
+        assert r is None

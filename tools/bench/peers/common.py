@@ -61,6 +61,7 @@ def header(title, matched, unmatched):
     print("machine:", machine())
     print("load average at start:", load())
     print("clock:", CLOCK)
+    print("libparticle: %s precision, extension %s" % (lp.PRECISION, lp.__file__))
     print("matched:")
     for m in matched:
         print("  -", m)

@@ -14,7 +14,7 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from common import load, machine, CLOCK, fmt  # noqa: E402
+from common import lp, load, machine, CLOCK, fmt  # noqa: E402
 
 SCRIPTS = [("integration", "integration.py"), ("granular", "granular.py"),
            ("flocking", "flocking.py"), ("sph", "sph_dam_break.py")]
@@ -71,15 +71,25 @@ def main(argv=None):
     ap.add_argument("--out", default="build/bench-peers")
     ap.add_argument("--only", default=None, help="comma-separated problems")
     a = ap.parse_args(argv)
+    if lp.PRECISION != "double":  # every peer computes in float64
+        print("run_all: the libparticle extension in the path is the %s build; the peers "
+              "compute in double: build it with `make python` (make bench-peers does)"
+              % lp.PRECISION)
+        return 2
     os.makedirs(a.out, exist_ok=True)
     only = set(a.only.split(",")) if a.only else None
     t0 = time.time()
     load0 = load()
     res, failed = {}, []
     for name, script in SCRIPTS:
-        if only and name not in only:
-            continue
         js = os.path.join(a.out, name + ".json")
+        if only and name not in only:
+            if os.path.exists(js):  # the summary keeps the other problems' last results
+                with open(js) as f:
+                    res[name] = json.load(f)
+                print("== %s: not run now; the summary uses %s (%s)"
+                      % (name, js, res[name].get("date")))
+            continue
         args = [sys.executable, os.path.join(HERE, script), "--json", js]
         if name == "sph":
             args += ["--plot", os.path.join(a.out, "dam_break_fronts.png")]
@@ -99,6 +109,9 @@ def main(argv=None):
              "%s; %s; load average %s at the start, %s at the end; %s; %.0f s in all."
              % (time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(t0)), machine(), load0, load(),
                 CLOCK, time.time() - t0), ""] + summary(res)
+    lines += [""] + ["- %s: run %s, load average %s at its start, %s at its end, %s"
+                     % (k, r.get("date"), r.get("load_start"), r.get("load_end"), r.get("clock"))
+                     for k, r in res.items()]
     if failed:
         lines += ["", "FAILED: %s" % ", ".join(failed)]
     with open(os.path.join(a.out, "table.md"), "w") as f:

@@ -53,8 +53,9 @@ MATCHED = [
     "function, support 2h)",
     "Tait EOS, gamma = 7, rho0 = 1000, c0 = 10 sqrt(2 g H) = 62.6 m/s, B = rho0 c0^2 / gamma",
     "Monaghan artificial viscosity alpha = 0.1, beta = 0, no physical viscosity",
-    "g = 9.81 on the fluid only, fixed dt = 0.125 h / c0, same end time, single thread "
-    "(PySPH --no-openmp), front = max x of the fluid",
+    "g = 9.81 on the fluid only, fixed dt = 0.125 h / c0 from the first step (PySPH "
+    "--no-adaptive-timestep --n-damp 0), same end time, single thread (PySPH --no-openmp), "
+    "front = max x of the fluid",
 ]
 UNMATCHED = [
     "density: PySPH's WCSPH integrates the continuity equation; libparticle sums it "
@@ -69,7 +70,8 @@ UNMATCHED = [
     "x = 4 - dx/2) as a hard guarantee",
     "h: the example updates h from the density (update_h=True); libparticle's h is fixed",
     "artificial viscosity: PySPH uses the local mean sound speed of the pair, libparticle c0",
-    "the time step is held at the example's initial value (the example adapts it)",
+    "the time step is held at the example's initial value (the example adapts it, and ramps "
+    "it up over its first 50 steps)",
 ]
 
 
@@ -162,20 +164,22 @@ def run_pysph(dx, t_end, sample_T=0.02):
                 rec["T"].append(solver.t * TS)
                 rec["Z"].append(float(x.max()) / A)
             rec["dt"] = solver.dt
+            rec["t_last"] = solver.t
 
     out = tempfile.mkdtemp(prefix="pysph-dam-")
     app = Timed(fname="dam_break_2d", output_dir=out)
     t0 = wall()
     app.run(["--tf", repr(t_end), "--timestep", repr(s["dt"]), "--no-adaptive-timestep",
-             "--no-openmp", "--pfreq", "100000000", "-q", "-d", out])
+             "--n-damp", "0", "--no-openmp", "--pfreq", "100000000", "-q", "-d", out])
     t1 = wall()
     nf = app.particles[0].get_number_of_particles()
     nw = app.particles[1].get_number_of_particles()
     steps_loop = rec["steps"] - 1
     loop = t1 - rec["t_first"]
     return {"code": "PySPH", "n_fluid": nf, "n_wall": nw, "steps": rec["steps"],
-            "evals_per_step": 2, "dt": rec["dt"], "t_end": t_end, "seconds": t1 - t0,
+            "evals_per_step": 2, "dt": rec["dt"], "t_end": rec["t_last"], "seconds": t1 - t0,
             "loop_seconds": loop, "loop_steps": steps_loop,
+            "loop_sim_seconds": rec["t_last"] - rec["t_sim_first"],
             "T": [0.0] + rec["T"], "Z": [float(fx.max()) / A] + rec["Z"],
             "finite": True}
 
@@ -239,7 +243,7 @@ def main(argv=None):
     for r in results:
         n = r["n_fluid"] + r["n_wall"]
         steps = r.get("loop_steps", r["steps"])
-        per_sim = r["loop_seconds"] / (steps * r["dt"])
+        per_sim = r["loop_seconds"] / r.get("loop_sim_seconds", r["t_end"])
         r["per_sim_second"] = per_sim
         r["psps"] = n * steps / r["loop_seconds"]
         r["ratio"] = ratio(per_sim, lib_rate)
