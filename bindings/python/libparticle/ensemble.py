@@ -756,8 +756,7 @@ def _ray(jobs, workers, address, retries):
         if address is None:
             _ray_local_init(ray, workers)
         else:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+            ray.init(address=address)
         started = True
     remote = ray.remote(num_cpus=1, max_retries=retries)(_run_member)
     refs = {}
@@ -901,7 +900,8 @@ def run(scene, params=None, seeds=None, steps=None, dt=None, executor="process",
         class _Bar(tqdm):
             monitor_interval = 0  # no monitor thread: the process pool may fork
         bar = _Bar(total=len(specs), initial=len(skipped), unit="member",
-                   desc="%s (%s)" % (specs[0]["scene_name"], executor), leave=False)
+                   desc="%s (%s)" % (specs[0]["scene_name"], executor), leave=False,
+                   mininterval=0, miniters=1)  # a member is a while: show each one
     manifest("running")
     state = "interrupted"
     results = _BACKENDS[executor](todo, min(workers, len(todo)), address, retries) \
