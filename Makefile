@@ -9,6 +9,8 @@
 #   make bench-peers  libparticle against PySPH, Mesa, pymunk, numpy/numba/taichi/warp
 #                   (tools/bench/peers; installs them into .venv-peers; not in make test/CI)
 #   make python     the cffi extension, built in place in bindings/python/libparticle
+#   make install    headers, libraries, pkg-config and CMake files under PREFIX (install section)
+#   make wheel-test the wheel and sdist installed into fresh venvs and tested (CI)
 #   make deps       the .venv and the Debian packages the above need
 #   make mcu        the Cortex-M4F build and its checks; make mcu-test runs it on QEMU (MCU section)
 #
@@ -207,7 +209,34 @@ $(VENV)/.ok-ensemble: bindings/python/requirements-ensemble.txt $(VENV)/.ok
 test-ensemble: $(PYEXT_STAMP) $(VENV)/.ok-ensemble
 	$(PYTEST_ENV) LP_REQUIRE_EXTRAS=1 RAY_USAGE_STATS_ENABLED=0 $(PY) -m pytest -q $(ENSEMBLE_CLUSTER_TESTS)
 
-test: venv lib test-c test-python
+# ---- examples (examples/c/*.c against the library, examples/python/*.py) and types --
+EXAMPLE_C := $(wildcard examples/c/*.c)
+EXAMPLE_BIN := $(patsubst examples/c/%.c,$(BUILD)/examples/%,$(EXAMPLE_C))
+$(BUILD)/examples/%: examples/c/%.c $(LIB_A)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_TEST) $< -o $@ $(LIB_A) $(LDLIBS)
+.PHONY: examples typecheck wheel-test
+examples: $(EXAMPLE_BIN) $(PYEXT_STAMP)
+	@for b in $(EXAMPLE_BIN); do echo "== $$b"; $$b || { echo "example FAILED: $$b"; exit 1; }; done
+	@for f in examples/python/*.py; do echo "== $$f"; $(PYTEST_ENV) $(PY) $$f || \
+	  { echo "example FAILED: $$f"; exit 1; }; done
+
+# mypy --strict on the examples and the typed test against the package's .pyi stubs, and
+# stubtest: every stubbed name's signature is the module's (arguments, defaults)
+typecheck: $(PYEXT_STAMP)
+	cd bindings/python && MYPYPATH=. $(PY) -m mypy --config-file $(ROOT)/tools/install/mypy.ini \
+	    --strict --cache-dir $(ROOT)/$(BUILD)/mypy $(ROOT)/examples/python \
+	    $(ROOT)/tests/python/test_typed_api.py
+	cd bindings/python && $(PYTEST_ENV) $(PY) -m mypy.stubtest libparticle --ignore-missing-stub \
+	    --mypy-config-file $(ROOT)/tools/install/mypy.ini
+
+# the wheel and the sdist as a user installs them, into fresh venvs, from outside the
+# checkout: with GSL (the wheel) and without (the sdist with LP_GSL=0); imports, a bundled
+# scene, the pytest suite and mypy --strict against the installed package
+wheel-test: venv
+	tools/install/wheel_test.sh "$(PY)" "$(PYTHON_SYS)" "$(ROOT)/$(BUILD_ROOT)/wheel-test"
+
+test: venv lib test-c test-python examples $(if $(filter 1,$(SANITIZE)),,typecheck)
 
 demo: $(PYEXT_STAMP)
 	$(PYTEST_ENV) $(PY) -m libparticle demo --out $(ROOT)/build/demo.gif

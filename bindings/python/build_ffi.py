@@ -1,13 +1,26 @@
-"""Builds the cffi extension ``libparticle._libparticle`` (API mode) against the static
-library ``libparticle.a``.
+"""Builds the cffi extension ``libparticle._libparticle`` (API mode).
 
-Inputs (environment, all optional; the Makefile sets them):
-  LP_LIB        path of libparticle.a. Unset: run ``make -C ../.. lib`` and take the path
-                from ``make -s -C ../.. print-build`` (so that ``pip install -e`` works).
-  LP_PRECISION  double (default) | float: the ps_real of that library (-DPS_FLOAT).
-  LP_GSL_LIBS   linker flags of GSL when the library was built with it.
+Two ways, chosen by LP_LIB:
+  LP_LIB set    (``make python``, ``make test``): link that static library ``libparticle.a``,
+                built by the Makefile with its switches.
+  LP_LIB unset  (``pip install``, ``pip install -e``, ``python -m build``): compile the C
+                sources into the extension itself (setup.py's build_ext compiles the
+                library's sources, ``_lp_sources``, and links their objects): from the
+                checkout (../../libparticle) or, in an sdist, from the copy in
+                ``libparticle_c/`` next to this file. GSL is detected with pkg-config
+                (LP_GSL). setup.py rebuilds every time, so no build directory of another
+                configuration is ever reused.
+
+Inputs (environment, all optional):
+  LP_LIB        path of libparticle.a (see above).
+  LP_PRECISION  double (default) | float: the ps_real of the library (-DPS_FLOAT).
+  LP_GSL        auto (default) | 1 | 0: sources mode only. auto: with GSL when
+                ``pkg-config --exists gsl``; 1: GSL required (stops with a message naming
+                the Debian packages when missing); 0: without.
+  LP_GSL_LIBS   linker flags of GSL when LP_LIB was built with it.
   LP_CFLAGS     extra compiler flags (the library's -D switches, sanitizer flags).
-  LP_DEST       directory that receives the extension (default: libparticle/ here).
+  LP_DEST       directory that receives the extension (``python build_ffi.py`` only;
+                default: libparticle/ here).
 
 The cdef is the concatenation, in file-name order, of cdef/*.h (cdef-compatible copies
 of the public headers plus what csrc/ adds), after ``typedef double ps_real;`` (or
@@ -22,6 +35,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import sysconfig
 
 from cffi import FFI
 
@@ -36,14 +50,55 @@ def _precision():
     return p
 
 
-def _library_path(precision):
+def _library_path():
     lib = os.environ.get("LP_LIB", "").strip()
-    if lib:
-        return os.path.abspath(lib)
-    args = ["make", "-C", ROOT, "PRECISION=" + precision]
-    subprocess.check_call(args + ["lib"], stdout=sys.stderr)
-    build = subprocess.check_output(args[:1] + ["-s"] + args[1:] + ["print-build"], text=True)
-    return os.path.join(ROOT, build.strip().splitlines()[-1], "libparticle.a")
+    return os.path.abspath(lib) if lib else None
+
+
+def _c_tree():
+    """The library's C tree (include/, src/): the sdist's copy, else the checkout's."""
+    for tree in (os.path.join(HERE, "libparticle_c"), os.path.join(ROOT, "libparticle")):
+        if os.path.isfile(os.path.join(tree, "include", "particle", "particle.h")):
+            return tree
+    raise SystemExit("libparticle: the C sources are missing: build from a checkout of the "
+                     "repository (bindings/python) or from its sdist")
+
+
+def _pkg_config(*args):
+    try:
+        r = subprocess.run(["pkg-config", *args], capture_output=True, text=True)
+    except OSError:
+        return None
+    return r.stdout.split() if r.returncode == 0 else None
+
+
+def _gsl():
+    """(cflags, libs) of GSL, or None for a build without it (LP_GSL)."""
+    want = os.environ.get("LP_GSL", "auto").strip() or "auto"
+    if want not in ("auto", "0", "1"):
+        raise SystemExit("libparticle: LP_GSL must be auto, 1 or 0, not %r" % want)
+    if want == "0":
+        return None
+    cflags, libs = _pkg_config("--cflags", "gsl"), _pkg_config("--libs", "gsl")
+    if cflags is None or libs is None:
+        if want == "1":
+            raise SystemExit("libparticle: LP_GSL=1 but pkg-config finds no GSL: install the "
+                             "packages libgsl-dev and pkg-config (Debian/Ubuntu: apt-get "
+                             "install libgsl-dev pkg-config), or build with LP_GSL=0")
+        return None
+    return cflags, libs
+
+
+def _check_toolchain():
+    """One clear message instead of a compiler's traceback when the build cannot work."""
+    cc = (os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc").split()[0]
+    if not shutil.which(cc):
+        raise SystemExit("libparticle: no C compiler (%r): install the package gcc (Debian/"
+                         "Ubuntu: apt-get install gcc)" % cc)
+    inc = sysconfig.get_paths().get("include", "")
+    if not os.path.isfile(os.path.join(inc, "Python.h")):
+        raise SystemExit("libparticle: Python.h is missing (%s): install the package "
+                         "python3-dev (Debian/Ubuntu: apt-get install python3-dev)" % inc)
 
 
 def _read_sorted(pattern):
@@ -56,8 +111,8 @@ def _read_sorted(pattern):
 
 def make_builder():
     precision = _precision()
-    lib_a = _library_path(precision)
-    if not os.path.exists(lib_a):
+    lib_a = _library_path()
+    if lib_a and not os.path.exists(lib_a):
         raise SystemExit("libparticle.a not found at %s" % lib_a)
     real = "double" if precision == "double" else "float"
 
@@ -68,8 +123,26 @@ def make_builder():
     cflags += ["-ffp-contract=off", "-fno-fast-math"]
     link = [f for f in cflags if f.startswith("-fsanitize") or f == "-fno-omit-frame-pointer"]
 
+    gsl_libs = shlex.split(os.environ.get("LP_GSL_LIBS", ""))
+    sources, include_dirs = [], []
+    if lib_a:
+        include_dirs.append(os.path.join(ROOT, "libparticle", "include"))
+    else:
+        _check_toolchain()
+        tree = _c_tree()
+        include_dirs += [os.path.join(tree, "include"), os.path.join(tree, "src")]
+        gsl = _gsl()
+        for sub in ("core", "integrators", "systems", "spatial"):
+            sources += sorted(glob.glob(os.path.join(tree, "src", sub, "*.c")))
+        if gsl:
+            cflags += gsl[0] + ["-DPS_WITH_GSL"]
+            gsl_libs = gsl[1]
+        else:
+            sources = [f for f in sources if os.path.basename(f) != "gsl.c"
+                       or os.path.basename(os.path.dirname(f)) != "integrators"]
+
     libraries, library_dirs, link_extra = [], [], []
-    for flag in shlex.split(os.environ.get("LP_GSL_LIBS", "")) + ["-lm"]:
+    for flag in gsl_libs + ["-lm"]:
         if flag.startswith("-l"):
             if flag[2:] not in libraries:
                 libraries.append(flag[2:])
@@ -87,8 +160,8 @@ def make_builder():
     ffibuilder.set_source(
         "libparticle._libparticle",
         source,
-        include_dirs=[os.path.join(ROOT, "libparticle", "include")],
-        extra_objects=[lib_a],
+        include_dirs=include_dirs,
+        extra_objects=[lib_a] if lib_a else [],
         libraries=libraries,
         library_dirs=library_dirs,
         extra_compile_args=cflags,
@@ -97,6 +170,13 @@ def make_builder():
     ffibuilder._lp_lib = lib_a
     ffibuilder._lp_source = source
     ffibuilder._lp_defs = [f for f in cflags if f.startswith("-D")]
+    ffibuilder._lp_include = include_dirs[0]
+    # sources mode: the library's own sources, which setup.py's build_ext compiles
+    # (absolute paths: setuptools takes no such path in an Extension's sources)
+    ffibuilder._lp_sources = sources
+    ffibuilder._lp_gsl = "-DPS_WITH_GSL" in cflags
+    ffibuilder._lp_cflags = cflags
+    ffibuilder._lp_include_dirs = include_dirs
     return ffibuilder
 
 
@@ -113,13 +193,23 @@ def check_csrc(tmp):
     with open(path, "w", encoding="utf-8") as f:
         f.write(ffibuilder._lp_source)
     cc = shlex.split(os.environ.get("CC", "cc") or "cc")
-    cmd = cc + STRICT + ffibuilder._lp_defs + ["-I", os.path.join(ROOT, "libparticle", "include"),
-                                               "-fsyntax-only", path]
+    cmd = cc + STRICT + ffibuilder._lp_defs + ["-I", ffibuilder._lp_include, "-fsyntax-only", path]
     if subprocess.call(cmd) != 0:
         raise SystemExit("bindings/python/csrc does not compile with %s" % " ".join(STRICT))
 
 
+def remove_other_builds(dest_dir, keep):
+    """Drops the extensions of other builds next to `keep` (a `make python` one and a
+    `pip install -e` one: Python would load whichever suffix it tries first)."""
+    for path in glob.glob(os.path.join(dest_dir, "_libparticle.*")):
+        if os.path.basename(path) != keep and path.endswith((".so", ".pyd")):
+            os.remove(path)
+
+
 def main():
+    if not ffibuilder._lp_lib:
+        raise SystemExit("python build_ffi.py links LP_LIB (make python sets it); "
+                         "pip install bindings/python builds the C sources itself")
     tmp = os.path.join(os.path.dirname(ffibuilder._lp_lib), "pyext")
     os.makedirs(tmp, exist_ok=True)
     check_csrc(tmp)
@@ -129,6 +219,7 @@ def main():
     part = dest + ".tmp%d" % os.getpid()
     shutil.copyfile(built, part)
     os.replace(part, dest)
+    remove_other_builds(os.path.dirname(dest), os.path.basename(dest))
     print("built %s" % dest)
 
 

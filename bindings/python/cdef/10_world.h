@@ -2,8 +2,10 @@
 typedef struct ps_world ps_world;
 
 #define PS_GROUP_ALL ...
+#define PS_ABI ...
 
 typedef struct ps_world_def {
+    uint32_t abi;
     size_t capacity;
     const char *integrator;
     int substeps;
@@ -17,6 +19,7 @@ typedef struct ps_world_def {
 } ps_world_def;
 
 ps_world_def ps_world_def_default(void);
+void ps_world_def_fill(ps_world_def *def, uint32_t abi);
 ps_status ps_world_create(const ps_world_def *def, ps_world **out);
 size_t ps_world_bytes(const ps_world_def *def);
 ps_status ps_world_init(void *buffer, size_t bytes, const ps_world_def *def, ps_world **out);

@@ -27,7 +27,8 @@ __all__ = [
     "REAL",
     "check", "ffi", "lib",
 ]
-# Plugin modules (springs, colliders, flocking...) add their import lines below.
+# Plugin modules (springs, colliders, flocking...) add their import lines below (and to
+# __init__.pyi, the type information: tests/python/test_install.py checks it).
 from .springs import Mouse, Springs, chain, cloth  # noqa: E402,F401
 from .flock import Flock  # noqa: E402,F401
 from .fluid import Fluid, fluid_block, fluid_tank  # noqa: E402,F401

@@ -4,6 +4,7 @@
                                a scene file, or a bundled scene by name: progress bar,
                                GIF + PNG of the last frame, summary (docs/scenes.md)
   scenes                       the bundled scenes
+  scenes show NAME             a bundled scene's TOML (a starting point for your own)
   demo [--out PATH] [--steps N]
                                the default scene (the kitchen sink)
   gallery [DIR]                every bundled scene as small GIFs/PNGs (docs/img)
@@ -108,10 +109,24 @@ def _run_run(args):
 
 def _scenes_args(p):
     p.add_argument("--paths", action="store_true", help="print the files' paths too")
+    p.add_argument("show", nargs="*", metavar="show NAME",
+                   help="print the TOML of the bundled scene NAME")
 
 
 def _scenes_run(args):
     from .scene import Scene, SceneError, bundled
+
+    if args.show:
+        if len(args.show) != 2 or args.show[0] != "show":
+            _error("scenes: usage: scenes [--paths] | scenes show NAME")
+            return 2
+        path = bundled().get(args.show[1])
+        if path is None:
+            _error("scenes: no bundled scene %r (have: %s)" % (args.show[1], ", ".join(bundled())))
+            return 2
+        with open(path, encoding="utf-8") as f:
+            sys.stdout.write(f.read())
+        return 0
 
     for name, path in bundled().items():
         try:
@@ -400,9 +415,18 @@ register("view", "show a scene live in the browser (127.0.0.1): play, pause, ste
          "sliders, the mouse spring", _view_args, _view_run)
 
 
+def _version():
+    import libparticle as lp
+
+    return "libparticle %s (C library %s, %s, %s)" % (
+        lp.__version__, lp.ffi.string(lp.lib.ps_version()).decode(), lp.PRECISION,
+        "with GSL" if lp.BUILT_WITH_GSL else "without GSL")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m libparticle",
                                      description="libparticle command line")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (help, add_arguments, _) in COMMANDS.items():
         add_arguments(sub.add_parser(name, help=help, description=help))
