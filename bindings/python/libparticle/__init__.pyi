@@ -2,7 +2,8 @@
 # examples and tests/python/test_typed_api.py are checked with mypy --strict against it).
 from ._core import (BUILT_WITH_GSL as BUILT_WITH_GSL, GROUP_ALL as GROUP_ALL,
                     PRECISION as PRECISION, REAL as REAL,
-                    CallbackError as CallbackError, CapacityError as CapacityError,
+                    BusyError as BusyError, CallbackError as CallbackError,
+                    CapacityError as CapacityError,
                     CorruptError as CorruptError, IntegratorError as IntegratorError,
                     InvalidArgumentError as InvalidArgumentError, NonFiniteError as NonFiniteError,
                     NotFoundError as NotFoundError, OutOfMemoryError as OutOfMemoryError,
