@@ -35,7 +35,7 @@ cd "$out/outside"  # nothing of the checkout on sys.path from here on
 for kind in wheel sdist-nogsl; do
   venv=$out/venv-$kind
   "$sys_py" -m venv "$venv"
-  "$venv/bin/pip" install -q --disable-pip-version-check pytest pillow tqdm mypy > "$out/pip-$kind.log" 2>&1 \
+  "$venv/bin/pip" install -q --disable-pip-version-check -r "$root/bindings/python/requirements.txt" > "$out/pip-$kind.log" 2>&1 \
       || { cat "$out/pip-$kind.log"; exit 1; }
   if [ $kind = wheel ]; then
     "$venv/bin/pip" install -q --disable-pip-version-check "$whl" >> "$out/pip-$kind.log" 2>&1 || { cat "$out/pip-$kind.log"; exit 1; }
