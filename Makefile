@@ -314,13 +314,15 @@ clean:
 # spare (core 10746, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
 # drag 224; the neighbour grid, src/spatial, is not part of it: none of these plugins
 # uses it). make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
-MCU_TEXT_BUDGET ?= 64706
+MCU_TEXT_BUDGET ?= 70850
 MCU_TEXT_BUDGET_BASE ?= 28672
 MCU_TEXT_BUDGET_PLUGIN ?= 12288
 MCU_TEXT_GOAL := 24576
 MCU_GOAL_PLUGINS := gravity drag wind spring collide
-MCU_SWITCHES_AVAIL := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS
-MCU_GOAL_SWITCHES := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS
+MCU_SWITCHES_AVAIL := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS \
+    PS_NO_WIND_FIELD PS_NO_WIND_TURBULENCE PS_NO_WIND_GRID
+MCU_GOAL_SWITCHES := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS \
+    PS_NO_WIND_FIELD
 MCU_SWITCHES ?=
 # 1: make mcu (and mcu-goal) fail when the goal configuration is over MCU_TEXT_GOAL; 0:
 # they print it as a warning. 0 until the goal is met (see docs/mcu.md), then 1.

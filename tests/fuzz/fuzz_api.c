@@ -377,6 +377,14 @@ static void def_fluid(fz_in *in, ps_world *w, void *def, size_t size) {
     d->boundary_group = u8(in);
 }
 
+static void def_wind_field(fz_in *in, ps_world *w, void *def, size_t size) {
+    (void)w;
+    (void)size;
+    ps_wind_field_def *d = (ps_wind_field_def *)def;
+    d->k = fz_real(in);
+    d->max_terms = u8(in) % 6; /* 0 is invalid */
+}
+
 static ps_id pick_id(fz_in *in, ps_world *w);
 
 /* Plugin-specific calls on a system of that kind (relations, the pointer...). */
@@ -441,6 +449,39 @@ static ps_status call_fluid(fz_in *in, ps_world *w, ps_system *s) {
     }
 }
 
+/* wind_field: add a term of any kind but the user callback (a world holding one cannot
+ * be saved, and the harness saves every world), clear, read back */
+static ps_status call_wind_field(fz_in *in, ps_world *w, ps_system *s) {
+    (void)w;
+    static ps_vec3 vals[4 * 4 * 4];
+    ps_field_def f = ps_field_def_default();
+    f.kind = u8(in) % 7; /* 0 and PS_FIELD_USER (6) are refused: fn is NULL */
+    f.velocity = fz_vec(in);
+    f.center = fz_vec(in);
+    f.axis = fz_vec(in);
+    f.circulation = fz_real(in);
+    f.core_radius = fz_real(in);
+    f.lo = fz_vec(in);
+    f.hi = fz_vec(in);
+    f.edge = fz_real(in);
+    f.period = fz_real(in);
+    f.duty = fz_real(in);
+    f.amplitude = fz_real(in);
+    f.length_scale = fz_real(in);
+    f.time_scale = fz_real(in);
+    f.seed = u32(in);
+    f.nx = u8(in) % 5;
+    f.ny = u8(in) % 5;
+    f.nz = u8(in) % 5;
+    for (size_t i = 0; i < (size_t)(f.nx * f.ny * f.nz) && i < 64; i++) vals[i] = fz_vec(in);
+    f.values = (u8(in) % 8) ? vals : NULL;
+    switch (u8(in) % 4) {
+    case 0: return ps_wind_field_clear(s);
+    case 1: return ps_wind_field_term(s, u8(in) % 6) ? PS_OK : PS_ERR_INVALID_ARG;
+    default: return ps_wind_field_add(s, &f);
+    }
+}
+
 typedef struct fz_kind {
     const char *name;            /* a built-in class, found with ps_find_system_class */
     const ps_system_class *user; /* or a user class */
@@ -454,6 +495,7 @@ static const fz_kind kinds[] = {
     {"gravity", NULL, def_reals, NULL},
     {"drag", NULL, def_reals, NULL},
     {"wind", NULL, def_reals, NULL},
+    {"wind_field", NULL, def_wind_field, call_wind_field},
     {NULL, &pull_class, def_reals, NULL},
     {"spring", NULL, def_spring, call_spring},
     {"mouse", NULL, def_reals, call_mouse},

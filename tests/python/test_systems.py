@@ -111,8 +111,11 @@ def test_bad_constructor_arguments():
         lp.Wind(velocity=None)
     with pytest.raises(ValueError):
         lp.Gravity(weight=np.inf)
-    with pytest.raises(lp.UnsupportedError):
-        lp.Wind(turbulence=0.5)  # a turbulent field is a later extension
+    with pytest.raises(ValueError):
+        lp.Wind(turbulence=-0.5)
+    t = lp.Wind(turbulence=0.5)  # the uniform wind plus lp.fields.Turbulence(0.5, 1 m)
+    assert isinstance(t, lp.fields.FieldWind)
+    assert [type(f).__name__ for f in t.field.terms()] == ["Uniform", "Turbulence"]
 
 
 def test_one_system_one_world():

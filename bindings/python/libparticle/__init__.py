@@ -35,6 +35,7 @@ from .flock import Flock  # noqa: E402,F401
 from .fluid import Fluid, fluid_block, fluid_tank  # noqa: E402,F401
 from .colliders import Box, Plane, Sphere, impacts  # noqa: E402,F401
 from .emitter import Emitter, expiry  # noqa: E402,F401
+from . import fields  # noqa: E402,F401
 from .scene import Scene, SceneError, Simulation  # noqa: E402,F401
 from . import ensemble  # noqa: E402,F401
 

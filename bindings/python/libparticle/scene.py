@@ -409,6 +409,60 @@ def _pairs(v):
 _pairs.expected = "array"
 
 
+#: the keys of each entry of a wind's field = [...], by field type (lp.fields)
+_FIELD_KEYS = {
+    "uniform": {"velocity": vec3},
+    "vortex": {"center": vec3, "axis": vec3, "circulation": num(),
+               "core_radius": num(0, None, lo_open=True)},
+    "gust": {"velocity": vec3, "lo": vec3, "hi": vec3, "period": num(0), "duty": num(0, 1),
+             "edge": num(0)},
+    "turbulence": {"amplitude": num(0), "length_scale": num(0, None, lo_open=True),
+                   "time_scale": num(0, None, lo_open=True, allow_inf=True),
+                   "seed": integer(0, 0xFFFFFFFF)},
+    "grid": {"file": string(), "lo": vec3, "hi": vec3},
+}
+_FIELD_REQUIRED = {"grid": ("file", "lo", "hi")}
+
+
+def _field_entry(v):
+    if not isinstance(v, dict):
+        raise _Bad("expected an inline table {type = ..., ...}, got %s" % _desc(v))
+    typ = v.get("type")
+    if typ not in _FIELD_KEYS:
+        raise _Bad("expected type = one of %s, got %s" % (
+            ", ".join(repr(t) for t in _FIELD_KEYS), _desc(typ) if typ is not None else "none"))
+    keys = _FIELD_KEYS[typ]
+    out = {"type": typ}
+    for k, x in v.items():
+        if k == "type":
+            continue
+        if k not in keys:
+            raise _Bad("%s field: unknown key %r (expected %s)" % (typ, k, ", ".join(sorted(keys))))
+        try:
+            out[k] = keys[k](x)
+        except _Bad as exc:
+            raise _Bad("%s field: %s: %s" % (typ, k, exc)) from None
+    for k in _FIELD_REQUIRED.get(typ, ()):
+        if k not in out:
+            raise _Bad("%s field: missing %r" % (typ, k))
+    return out
+
+
+def _fields(v):
+    if not isinstance(v, (list, tuple)) or not v:
+        raise _Bad("expected a non-empty array of field tables, got %s" % _desc(v))
+    out = []
+    for k, e in enumerate(v):
+        try:
+            out.append(_field_entry(e))
+        except _Bad as exc:
+            raise _Bad("field %d: %s" % (k, exc)) from None
+    return out
+
+
+_fields.expected = "array"
+
+
 def _opt_num(lo=None, lo_open=False):
     return num(lo, None, lo_open=lo_open)
 
@@ -417,8 +471,13 @@ def _opt_num(lo=None, lo_open=False):
 SYSTEM_KEYS = {
     "gravity": {"g": Key(vec3, None, "m/s^2 (default [0, -9.81, 0])")},
     "drag": {"kd": Key(num(0), None, "kg/s (default 0.1)")},
-    "wind": {"velocity": Key(vec3, None, "m/s (default [1, 0, 0])"),
-             "k": Key(num(0), None, "kg/s (default 0.1)")},
+    "wind": {"velocity": Key(vec3, None, "m/s (default [1, 0, 0]; with field: a uniform part "
+                             "added to it)"),
+             "k": Key(num(0), None, "kg/s (default 0.1)"),
+             "field": Key(_fields, None, "the wind varies in space and time: an array of "
+                          "{type = \"vortex\" | \"gust\" | \"turbulence\" | \"grid\" | \"uniform\", "
+                          "...} summed (lp.fields; grid: file = an .npy (nx, ny, nz, 3) array, "
+                          "relative to the scene file, lo, hi)")},
     "springs": {
         "pairs": Key(_pairs, _REQ, "[[i, j], ...]: indices of particles in the order the "
                      "[[particles]] sets made them"),
@@ -1267,6 +1326,8 @@ class Simulation:
             self._wrap(path, w.add, obj)
             self.springs.append(obj)
             return obj
+        if typ == "wind" and "field" in params:
+            params["field"] = self._wind_field(path + ("field",), params["field"])
         if typ == "mouse":
             script = params.pop("script", [])
             obj = self._wrap(path, lp.Mouse, **params, **kw)
@@ -1283,6 +1344,28 @@ class Simulation:
         obj = self._wrap(path, klass, **params, **kw)
         self._wrap(path, w.add, obj)
         return obj
+
+    def _wind_field(self, path, entries):
+        """The lp.fields field of a wind's field = [...] (a sum if more than one)."""
+        fields = self._lp.fields
+        out = []
+        for k, e in enumerate(entries):
+            e = dict(e)
+            typ = e.pop("type")
+            if typ == "grid":
+                name = e.pop("file")
+                base = self.scene.source
+                d = os.path.dirname(os.path.abspath(base)) if os.path.isfile(base) else os.getcwd()
+                fpath = name if os.path.isabs(name) else os.path.join(d, name)
+                try:
+                    values = np.load(fpath, allow_pickle=False)
+                except (OSError, ValueError) as exc:
+                    self.scene._fail(path + (k, "file"), "cannot read %r as .npy: %s" % (fpath, exc))
+                e["values"] = values
+            cls = {"uniform": fields.Uniform, "vortex": fields.Vortex, "gust": fields.Gust,
+                   "turbulence": fields.Turbulence, "grid": fields.Grid}[typ]
+            out.append(self._wrap(path + (k,), cls, **e))
+        return out[0] if len(out) == 1 else fields.Sum(out)
 
     def _collider(self, i, c):
         lp = self._lp

@@ -492,8 +492,14 @@ class Drag(System):
 
 
 class Wind(System):
-    """Wind F = k (w - v): the drag of a particle in air moving at the uniform velocity
-    w (the C "wind" system)."""
+    """Wind F = k (w - v): the drag of a particle in air moving at velocity w.
+
+    ``Wind(velocity, k)``: uniform w (the C "wind" system, folded into the integrator's
+    own pass). ``Wind(field=f, k=k)`` with a :mod:`libparticle.fields` field (a vortex, a
+    gust, turbulence, a grid, a Python function or a sum of them; ``velocity``, if given
+    too, adds a uniform part): w = w(x, t), evaluated at every particle (the C
+    "wind_field" system; the object is then a :class:`libparticle.fields.FieldWind`).
+    ``turbulence=A`` adds ``fields.Turbulence(amplitude=A, length_scale=1)``."""
 
     _cname = "wind"
     _def_type = "ps_wind_def"
@@ -501,11 +507,14 @@ class Wind(System):
     velocity = Param(vec3, "wind velocity w (3,), m/s")
     k = Param(nonneg, "coupling coefficient, kg/s, >= 0")
 
-    def __init__(self, velocity=(1.0, 0.0, 0.0), k=0.1, turbulence=0, **kw):
+    def __new__(cls, *args, field=None, turbulence=0, **kw):
+        if cls is Wind and (field is not None or turbulence != 0):
+            from .fields import FieldWind
+            return System.__new__(FieldWind)
+        return System.__new__(cls)
+
+    def __init__(self, velocity=(1.0, 0.0, 0.0), k=0.1, turbulence=0, field=None, **kw):
         super().__init__(**kw)
-        if turbulence != 0:
-            raise UnsupportedError("turbulent wind is not implemented yet (uniform w only)",
-                                   "PS_ERR_UNSUPPORTED")
         self._init_params(velocity=velocity, k=k)
 
 

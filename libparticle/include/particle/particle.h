@@ -19,5 +19,6 @@
 #include "collide.h"
 #include "emitter.h"
 #include "fluid.h"
+#include "field.h"
 
 #endif

@@ -37,6 +37,9 @@ static const ps_system_class *const classes[] = {
 #endif
 #ifndef PS_NO_WIND
     &ps_wind_class,
+#ifndef PS_NO_WIND_FIELD
+    &ps_wind_field_class,
+#endif
 #endif
 #ifndef PS_NO_SPRING
     &ps_spring_class,
