@@ -452,7 +452,6 @@ static ps_status call_fluid(fz_in *in, ps_world *w, ps_system *s) {
 /* wind_field: add a term of any kind but the user callback (a world holding one cannot
  * be saved, and the harness saves every world), clear, read back */
 static ps_status call_wind_field(fz_in *in, ps_world *w, ps_system *s) {
-    (void)w;
     static ps_vec3 vals[4 * 4 * 4];
     ps_field_def f = ps_field_def_default();
     f.kind = u8(in) % 7; /* 0 and PS_FIELD_USER (6) are refused: fn is NULL */
@@ -475,6 +474,10 @@ static ps_status call_wind_field(fz_in *in, ps_world *w, ps_system *s) {
     f.nz = u8(in) % 5;
     for (size_t i = 0; i < (size_t)(f.nx * f.ny * f.nz) && i < 64; i++) vals[i] = fz_vec(in);
     f.values = (u8(in) % 8) ? vals : NULL;
+    /* turbulence costs 32 modes per particle per evaluation, and GSL's adaptive control
+     * may take 10^6 evaluations per sub-step: not in GSL worlds (inputs stay fast) */
+    if (f.kind == PS_FIELD_TURBULENCE && strncmp(ps_world_integrator(w), "gsl:", 4) == 0)
+        f.kind = PS_FIELD_VORTEX;
     switch (u8(in) % 4) {
     case 0: return ps_wind_field_clear(s);
     case 1: return ps_wind_field_term(s, u8(in) % 6) ? PS_OK : PS_ERR_INVALID_ARG;
@@ -495,7 +498,6 @@ static const fz_kind kinds[] = {
     {"gravity", NULL, def_reals, NULL},
     {"drag", NULL, def_reals, NULL},
     {"wind", NULL, def_reals, NULL},
-    {"wind_field", NULL, def_wind_field, call_wind_field},
     {NULL, &pull_class, def_reals, NULL},
     {"spring", NULL, def_spring, call_spring},
     {"mouse", NULL, def_reals, call_mouse},
@@ -508,6 +510,17 @@ static const fz_kind kinds[] = {
     {"fluid", NULL, def_fluid, call_fluid},
 };
 #define NKINDS (sizeof kinds / sizeof kinds[0])
+/* Kinds reached through another one's pick (a wind is a uniform wind or, on an odd
+ * extra byte, a field wind): the first pick's byte keeps meaning what it meant before
+ * they joined, so the corpus's inputs keep testing what they were saved for. */
+static const fz_kind variants[] = {
+    {"wind_field", NULL, def_wind_field, call_wind_field},
+};
+#define NVARIANTS (sizeof variants / sizeof variants[0])
+static const fz_kind *variant_of(fz_in *in, const fz_kind *k) {
+    if (k->name && strcmp(k->name, "wind") == 0 && (u8(in) & 1)) return &variants[0];
+    return k;
+}
 
 static const ps_system_class *kind_class(const fz_kind *k) {
     return k->user ? k->user : ps_find_system_class(k->name);
@@ -515,6 +528,8 @@ static const ps_system_class *kind_class(const fz_kind *k) {
 static const fz_kind *kind_of(const ps_system_class *c) {
     for (size_t i = 0; i < NKINDS; i++)
         if (kind_class(&kinds[i]) == c) return &kinds[i];
+    for (size_t i = 0; i < NVARIANTS; i++)
+        if (kind_class(&variants[i]) == c) return &variants[i];
     return NULL;
 }
 
@@ -1006,7 +1021,7 @@ static void run(const uint8_t *data, size_t size) {
             break;
         }
         case OP_ADD_SYSTEM: {
-            const fz_kind *k = &kinds[u8(&in) % NKINDS];
+            const fz_kind *k = variant_of(&in, &kinds[u8(&in) % NKINDS]);
             const ps_system_class *c = kind_class(k);
             union { unsigned char b[256]; double d; void *p; } def;
             memset(&def, 0, sizeof def);
