@@ -33,7 +33,11 @@
  * kinds out (a term of that kind is then refused with PS_ERR_UNSUPPORTED);
  * -DPS_NO_WIND_FIELD removes the whole of this header's functions and the wind_field class
  * (they are then not declared), leaving the uniform "wind" system; -DPS_NO_WIND removes
- * both. */
+ * both.
+ *
+ * Thread safety: ps_field_check and ps_field_sample touch nothing but their arguments
+ * (a user term's fn must allow what its caller does); the wind_field system belongs to
+ * one world, as world.h says. */
 #ifndef PARTICLE_FIELD_H
 #define PARTICLE_FIELD_H
 
