@@ -453,6 +453,7 @@ TEST(snapshot_roundtrip) {
     enum { NG = 2 * 3 * 2 };
     ps_vec3 vals[NG];
     for (int i = 0; i < NG; i++) vals[i] = v3(0.1 * i, -0.2 * i, 1);
+    (void)vals; /* unused when PS_NO_WIND_GRID leaves the grid term out */
     ps_field_def t[3] = {vortex_def(1.5, 0.3), ps_field_def_default(), ps_field_def_default()};
     t[1].kind = PS_FIELD_GUST;
     t[1].hi = v3(1, 1, 1);
