@@ -86,6 +86,19 @@ static void null_everything(void) {
     BAD(ps_add_gravity(NULL, NULL, NULL));
     BAD(ps_add_drag(NULL, NULL, NULL));
     BAD(ps_add_wind(NULL, NULL, NULL));
+#if !defined(PS_NO_WIND) && !defined(PS_NO_WIND_FIELD)
+    /* field.h */
+    NOCRASH(ps_field_def_default());
+    NOCRASH(ps_wind_field_def_default());
+    NOCRASH(ps_wind_field_arena_bytes(4, 0));
+    BAD(ps_field_check(NULL, NULL, 0));
+    BAD(ps_field_sample(NULL, 1, 0, 1, NULL, NULL));
+    BAD(ps_add_wind_field(NULL, NULL, NULL));
+    BAD(ps_wind_field_add(NULL, NULL));
+    BAD(ps_wind_field_clear(NULL));
+    CHECK(ps_wind_field_count(NULL) == 0, "wind field count");
+    CHECK(ps_wind_field_term(NULL, 0) == NULL, "wind field term");
+#endif
 #ifndef PS_NO_SNAPSHOT
     /* snapshot.h */
     ps_write_bytes(NULL, NULL, 4);
@@ -203,6 +216,9 @@ static void null_arguments(ps_world *w) {
     BAD(ps_add_gravity(w, NULL, NULL));
     BAD(ps_add_drag(w, NULL, NULL));
     BAD(ps_add_wind(w, NULL, NULL));
+#if !defined(PS_NO_WIND) && !defined(PS_NO_WIND_FIELD)
+    BAD(ps_add_wind_field(w, NULL, NULL));
+#endif
 #ifndef PS_NO_SNAPSHOT
     BAD(ps_world_load(w, NULL, 10));
     BAD(ps_world_load_limit(w, NULL, 10, NULL, 0, 0));

@@ -319,6 +319,8 @@ static void grid(const ps_field_def *f, size_t n, const ps_vec3 *x, ps_vec3 *out
 
 ps_status ps_field_sample(const ps_field_def *terms, size_t nterms, ps_real t, size_t n,
                           const ps_vec3 *x, ps_vec3 *out) {
+    if (n && (!x || !out)) return PS_ERR_INVALID_ARG;
+    if (nterms && !terms) return PS_ERR_INVALID_ARG;
     for (size_t i = 0; i < n; i++) out[i].x = out[i].y = out[i].z = 0;
     for (size_t k = 0; k < nterms; k++) {
         const ps_field_def *f = &terms[k];
