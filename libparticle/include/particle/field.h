@@ -62,7 +62,7 @@ typedef enum ps_field_kind {
 
 /* A user field: add the velocity at x[0 .. n-1] (time t) into w[0 .. n-1]. A status other
  * than PS_OK fails the force evaluation (and the step) with it. */
-typedef ps_status ps_field_fn(void *ctx, ps_real t, size_t n, const ps_vec3 *x, ps_vec3 *w);
+typedef ps_status(ps_field_fn)(void *ctx, ps_real t, size_t n, const ps_vec3 *x, ps_vec3 *w);
 
 /* One term. Only the members of its kind are read; the rest may be anything. */
 typedef struct ps_field_def {
