@@ -60,9 +60,6 @@ typedef enum ps_field_kind {
 #define PS_TURBULENCE_MODES 32
 #define PS_FIELD_GRID_MAX_NODES (1u << 24) /* nx * ny * nz at most */
 
-/* A user field: add the velocity at x[0 .. n-1] (time t) into w[0 .. n-1]. A status other
- * than PS_OK fails the force evaluation (and the step) with it. */
-typedef ps_status(ps_field_fn)(void *ctx, ps_real t, size_t n, const ps_vec3 *x, ps_vec3 *w);
 
 /* One term. Only the members of its kind are read; the rest may be anything. */
 typedef struct ps_field_def {
@@ -80,7 +77,9 @@ typedef struct ps_field_def {
     uint32_t seed;          /* turbulence */
     uint32_t nx, ny, nz;    /* grid: nodes per axis, >= 1, product <= PS_FIELD_GRID_MAX_NODES */
     const ps_vec3 *values;  /* grid: nx*ny*nz finite values (read, not kept, by the system) */
-    ps_field_fn *fn;        /* user: non-NULL */
+    /* user: non-NULL; adds the velocity at x[0 .. n-1] (time t) into w[0 .. n-1]; a status
+     * other than PS_OK fails the force evaluation (and the step) with it */
+    ps_status (*fn)(void *ctx, ps_real t, size_t n, const ps_vec3 *x, ps_vec3 *w);
     void *ctx;              /* user: passed to fn */
 } ps_field_def;
 
