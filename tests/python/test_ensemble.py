@@ -215,12 +215,30 @@ def _env():
     return env
 
 
+_HOLD_AFTER_TWO = """
+import sys, time
+import libparticle.ensemble as e
+run = e._run_member
+def held(spec, path=None):
+    if spec["index"] >= 2:
+        time.sleep(120)
+    return run(spec, path)
+e._run_member = held
+from libparticle.__main__ import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path, capsys):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) in the middle:
     only complete member files remain and the manifest lists the missing members; the same
     command again runs only those, and every output equals an uninterrupted sweep's."""
     out = str(tmp_path / "i")
-    p = subprocess.Popen(_sweep_cmd(out), env=_env(), stdout=subprocess.PIPE,
+    # Members 2..7 wait before they start (the forked workers inherit the patch), so the
+    # Ctrl-C always lands mid-sweep however loaded the machine is: without it a quick
+    # sweep could finish before the signal arrives.
+    cmd = [sys.executable, "-c", _HOLD_AFTER_TWO] + _sweep_cmd(out)[3:]
+    p = subprocess.Popen(cmd, env=_env(), stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
     t_end = time.time() + 60
     while time.time() < t_end and len(glob.glob(os.path.join(out, "member-*.npz"))) < 2:
