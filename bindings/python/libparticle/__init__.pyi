@@ -12,6 +12,7 @@ from ._core import (BUILT_WITH_GSL as BUILT_WITH_GSL, GROUP_ALL as GROUP_ALL,
 from typing import Any
 
 from . import ensemble as ensemble
+from . import fields as fields
 from .colliders import Box as Box, Plane as Plane, Sphere as Sphere, impacts as impacts
 from .emitter import Emitter as Emitter, expiry as expiry
 from .flock import Flock as Flock
