@@ -167,6 +167,18 @@ def test_failing_member_is_recorded_and_others_go_on(tmp_path):
     assert nf.rows[1]["status"] == "failed" and "NonFiniteError" in nf.rows[1]["error"]
 
 
+_HELD = {}
+_ORIGINAL_RUN_MEMBER = lp.ensemble._run_member
+
+
+def _held_member(spec, path=None):
+    """lp.ensemble's member runner, but members 2.. wait for the release file first."""
+    release, t_end = _HELD.get("release"), time.time() + 60
+    while release and spec["index"] >= 2 and not os.path.exists(release) and time.time() < t_end:
+        time.sleep(0.01)
+    return _ORIGINAL_RUN_MEMBER(spec, path)
+
+
 def test_killed_process_worker_member_is_retried(tmp_path):
     """SIGKILL one pool worker while members run: the pool breaks, the members it had in
     flight run again in a new pool, and every hash equals the serial run."""
@@ -183,9 +195,15 @@ def test_killed_process_worker_member_is_retried(tmp_path):
         kids = [p.pid for p in multiprocessing.active_children()]  # the pool's workers
         done = len(glob.glob(os.path.join(out, "member-*.npz")))
         if kids and 1 <= done < n - 1:
+            open(release, "w").close()  # the members run again run at once
             os.kill(kids[0], signal.SIGKILL)
             killed.append(kids[0])
 
+    # Members 2 and 3 wait (up to 60 s) until the kill, so the kill always finds members
+    # in flight however loaded the machine is; the forked workers inherit the patch.
+    release = str(tmp_path / "release")
+    _HELD["release"] = release
+    lp.ensemble._run_member = _held_member
     old = signal.signal(signal.SIGALRM, killer)
     signal.setitimer(signal.ITIMER_REAL, 0.005, 0.005)
     try:
@@ -194,6 +212,7 @@ def test_killed_process_worker_member_is_retried(tmp_path):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
+        lp.ensemble._run_member = _ORIGINAL_RUN_MEMBER
     assert killed, "no worker was killed: the test did not test anything"
     assert [r["status"] for r in res.rows] == ["done"] * n
     assert res.hashes == ref
