@@ -41,6 +41,17 @@ static ps_status undo(ps_world *w, ps_system *springs, size_t first, const ps_id
     return st;
 }
 
+/* Particle k of n on the segment: (1 - t) start + t end, exactly start at k = 0 and
+ * exactly end at k = n - 1. */
+static ps_vec3 chain_point(const ps_vec3 *start, const ps_vec3 *end, size_t k, size_t n) {
+    ps_real t = (ps_real)k / (ps_real)(n - 1), u = 1 - t;
+    ps_vec3 p;
+    p.x = u * start->x + t * end->x;
+    p.y = u * start->y + t * end->y;
+    p.z = u * start->z + t * end->z;
+    return p;
+}
+
 ps_status ps_chain(ps_world *w, ps_system *springs, size_t n, const ps_vec3 *start,
                    const ps_vec3 *end, ps_real ks, ps_real kd, ps_real mass, ps_id *out_ids,
                    size_t *out_first_spring) {
@@ -61,17 +72,21 @@ ps_status ps_chain(ps_world *w, ps_system *springs, size_t n, const ps_vec3 *sta
     if (!PS_ISFINITE(mass) || !(mass > 0))
         return ps__fail(w, PS_ERR_INVALID_ARG, "chain: mass must be finite and > 0, got %g",
                         PS_RV(mass));
+    /* Every spring's current length must be finite before anything is spawned (the
+     * springs take it as their rest length, in the same arithmetic): spawning and then
+     * despawning would still change the world (slot generations). */
+    for (size_t k = 0; k + 1 < n; k++) {
+        ps_vec3 a = chain_point(start, end, k, n), b = chain_point(start, end, k + 1, n);
+        ps_real lx = a.x - b.x, ly = a.y - b.y, lz = a.z - b.z;
+        if (!PS_ISFINITE(PS_SQRT(lx * lx + ly * ly + lz * lz)))
+            return ps__fail(w, PS_ERR_INVALID_ARG,
+                            "chain: spring %zu: the current length is not finite", k);
+    }
     st = reserve(w, springs, n, n - 1);
     if (st != PS_OK) return st;
     size_t first = ps_springs_count(springs);
-    const ps_real last = (ps_real)(n - 1);
     for (size_t k = 0; k < n; k++) {
-        /* (1 - t) start + t end: exactly start at k = 0 and exactly end at k = n - 1 */
-        ps_real t = (ps_real)k / last, u = 1 - t;
-        ps_vec3 p;
-        p.x = u * start->x + t * end->x;
-        p.y = u * start->y + t * end->y;
-        p.z = u * start->z + t * end->z;
+        ps_vec3 p = chain_point(start, end, k, n);
         st = ps_spawn(w, &p, NULL, mass, &out_ids[k]);
         if (st != PS_OK) return undo(w, springs, first, out_ids, k, st);
     }
