@@ -16,7 +16,7 @@
 #include "check.h"
 #include "forge.h"
 
-#ifndef PS_NO_SNAPSHOT
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
 #define SNAP_MAX (1u << 17)
 static unsigned char snap_a[SNAP_MAX], snap_b[SNAP_MAX], snap_t[SNAP_MAX];
 
