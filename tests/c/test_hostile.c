@@ -36,7 +36,7 @@ static int unchanged(ps_world *t, const unsigned char *ref, size_t n) {
 }
 #endif
 
-#ifndef PS_NO_HEAP
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_HEAP)
 /* A host allocator that sums the bytes asked for (gross: frees are not credited) and
  * refuses everything past `cap` in all, so that a load that would take gigabytes on a
  * broken build fails here instead of exhausting the machine. */
