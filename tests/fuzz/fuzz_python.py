@@ -154,7 +154,9 @@ def binding(seq):
         assert np.unique(ids).size == ids.size
 
 
-PROPERTIES = [scene_text, scene_dict, binding]
+# The settings are applied once: Hypothesis refuses a second settings decorator on the
+# same test, and each round only changes the seed (an attribute `seed` overwrites).
+PROPERTIES = [settings(**SETTINGS)(p) for p in (scene_text, scene_dict, binding)]
 
 
 def main(seconds):
@@ -163,7 +165,7 @@ def main(seconds):
     end, rounds = time.monotonic() + seconds, 0
     while True:
         for prop in PROPERTIES:
-            seed(1000 + rounds)(settings(**SETTINGS)(prop))()
+            seed(1000 + rounds)(prop)()
         rounds += 1
         if time.monotonic() >= end:
             break
