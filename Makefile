@@ -307,22 +307,28 @@ clean:
 # Build switches: MCU_SWITCHES="PS_NO_SNAPSHOT ..." compiles features out of the library
 # and its tests (-D<switch>; each is documented in the header of what it removes and in
 # docs/mcu.md): PS_NO_SNAPSHOT (snapshot.h), PS_NO_SPRING_BUILDERS (spring.h: ps_chain,
-# ps_cloth), PS_COLLIDE_PLANES_ONLY (collide.h: no spheres, no boxes).
+# ps_cloth), PS_COLLIDE_PLANES_ONLY (collide.h: no spheres, no boxes), PS_NO_FAST_PATHS,
+# PS_NO_WIND_FIELD (field.h: only the uniform wind), PS_NO_WIND_TURBULENCE and
+# PS_NO_WIND_GRID (field.h: those two field kinds), PS_NO_ERROR_TEXT (error messages are
+# the status names: no formatter, no message texts).
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
-# + gravity, drag, wind, springs, planes: the goal configuration, MCU_GOAL_PLUGINS with
-# MCU_GOAL_SWITCHES (make mcu-goal, which make mcu runs). Measured 24376: met, 200 to
-# spare (core 10746, integrators 1474, collide 6866, spring 4222, gravity 472, wind 372,
-# drag 224; the neighbour grid, src/spatial, is not part of it: none of these plugins
-# uses it). make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
+# + gravity, drag, wind (uniform, vortex and gust fields), springs, planes: the goal
+# configuration, MCU_GOAL_PLUGINS with MCU_GOAL_SWITCHES (make mcu-goal, which make mcu
+# runs). Measured 24424: met, 152 to spare (core 9292, integrators 1474, collide 6668,
+# spring 3804, wind 2560, gravity 418, drag 208; the neighbour grid, src/spatial, is not
+# part of it: none of these plugins uses it). The wind fields took about 2.2 KiB; the
+# room came from PS_NO_ERROR_TEXT (about 2.2 KiB of .text and 6 KiB of .rodata over the
+# goal plugins, and ps__vec_finite out of line in that build: 184 bytes of .text).
+# make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
 MCU_TEXT_BUDGET ?= 70850
 MCU_TEXT_BUDGET_BASE ?= 28672
 MCU_TEXT_BUDGET_PLUGIN ?= 12288
 MCU_TEXT_GOAL := 24576
 MCU_GOAL_PLUGINS := gravity drag wind spring collide
 MCU_SWITCHES_AVAIL := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS \
-    PS_NO_WIND_FIELD PS_NO_WIND_TURBULENCE PS_NO_WIND_GRID
+    PS_NO_WIND_FIELD PS_NO_WIND_TURBULENCE PS_NO_WIND_GRID PS_NO_ERROR_TEXT
 MCU_GOAL_SWITCHES := PS_NO_SNAPSHOT PS_NO_SPRING_BUILDERS PS_COLLIDE_PLANES_ONLY PS_NO_FAST_PATHS \
-    PS_NO_WIND_FIELD
+    PS_NO_WIND_TURBULENCE PS_NO_WIND_GRID PS_NO_ERROR_TEXT
 MCU_SWITCHES ?=
 # 1: make mcu (and mcu-goal) fail when the goal configuration is over MCU_TEXT_GOAL; 0:
 # they print it as a warning. 0 until the goal is met (see docs/mcu.md), then 1.

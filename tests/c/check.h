@@ -52,6 +52,16 @@ static const char *check_current = "";
         CHECK(cs_ == (want), "got %s, want %s", ps_status_str(cs_), ps_status_str(want)); \
     } while (0)
 
+/* The world's last error mentions text. Under -DPS_NO_ERROR_TEXT (docs/mcu.md) messages
+ * are the status names only, so there the status checks next to it are what is tested. */
+#ifdef PS_NO_ERROR_TEXT
+#define ERROR_SAYS(w, text) ((void)(w), (void)(text), 1)
+#define MSG_SAYS(msg, text) ((void)(msg), (void)(text), 1)
+#else
+#define ERROR_SAYS(w, text) (strstr(ps_world_last_error(w), (text)) != NULL)
+#define MSG_SAYS(msg, text) (strstr((msg), (text)) != NULL)
+#endif
+
 #define TEST(name) static void name(void)
 #define RUN(name)                                                                  \
     do {                                                                           \

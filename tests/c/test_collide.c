@@ -572,7 +572,7 @@ TEST(bad_colliders_rejected_nothing_changes) {
     /* planes */
     pd = good; pd.normal = v3(0, 0, 0);
     CHECK_STATUS(ps_add_plane(w, &pd, NULL), PS_ERR_INVALID_ARG);
-    CHECK(strstr(ps_world_last_error(w), "normal") != NULL, "message: %s", ps_world_last_error(w));
+    CHECK(ERROR_SAYS(w, "normal"), "message: %s", ps_world_last_error(w));
     CHECK_STATUS(ps_system_set_params(pl, &pd), PS_ERR_INVALID_ARG);
     pd = good; pd.normal = v3(0, nan, 0);
     CHECK_STATUS(ps_add_plane(w, &pd, NULL), PS_ERR_INVALID_ARG);
@@ -611,7 +611,7 @@ TEST(bad_colliders_rejected_nothing_changes) {
     ps_box_def bd0 = ps_box_def_default(), bd;
     bd = bd0; bd.hi.y = bd.lo.y; /* empty: zero thickness */
     CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_INVALID_ARG);
-    CHECK(strstr(ps_world_last_error(w), "empty") != NULL, "message: %s", ps_world_last_error(w));
+    CHECK(ERROR_SAYS(w, "empty"), "message: %s", ps_world_last_error(w));
     bd = bd0; bd.lo.z = 2; /* inverted */
     CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_INVALID_ARG);
     bd = bd0; bd.hi.x = (ps_real)nan;
@@ -628,11 +628,11 @@ TEST(bad_colliders_rejected_nothing_changes) {
     ps_sphere_def sd = ps_sphere_def_default();
     ps_box_def bd = ps_box_def_default();
     CHECK_STATUS(ps_add_sphere(w, &sd, NULL), PS_ERR_UNSUPPORTED);
-    CHECK(strstr(ps_world_last_error(w), "PS_COLLIDE_PLANES_ONLY") != NULL, "message: %s",
+    CHECK(ERROR_SAYS(w, "PS_COLLIDE_PLANES_ONLY"), "message: %s",
           ps_world_last_error(w));
     CHECK_STATUS(ps_add_box(w, &bd, NULL), PS_ERR_UNSUPPORTED);
     CHECK_STATUS(ps_world_add_system(w, &ps_box_class, &bd, NULL), PS_ERR_UNSUPPORTED);
-    CHECK(strstr(ps_world_last_error(w), "box") != NULL, "message: %s", ps_world_last_error(w));
+    CHECK(ERROR_SAYS(w, "box"), "message: %s", ps_world_last_error(w));
 #endif
     /* the API with the wrong kind of system or NULLs */
     ps_collider_stats cs;
@@ -811,7 +811,7 @@ TEST(arena_world) {
     uint64_t fp = fingerprint(w);
     CHECK_STATUS(ps_add_plane(w, &pd, NULL), PS_ERR_CAPACITY);
     CHECK(fingerprint(w) == fp, "a refused collider changed the world");
-    CHECK(strstr(ps_world_last_error(w), "arena") != NULL, "message: %s", ps_world_last_error(w));
+    CHECK(ERROR_SAYS(w, "arena"), "message: %s", ps_world_last_error(w));
     ps_world_destroy(w);
 }
 

@@ -418,7 +418,7 @@ TEST(bad_input_changes_nothing) {
         CHECK(s == NULL && ps_world_system_count(w) == ns && ps_world_state_hash(w) == h &&
                   ps_world_find_column(w, PS_EMITTER_COLUMN, &col) != PS_OK,
               "case %d changed the world", k);
-        CHECK(strstr(ps_world_last_error(w), "emitter") != NULL, "case %d: message '%s'", k,
+        CHECK(ERROR_SAYS(w, "emitter"), "case %d: message '%s'", k,
               ps_world_last_error(w));
     }
     ps_emitter_def good = ps_emitter_def_default();

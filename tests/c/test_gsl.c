@@ -643,7 +643,7 @@ TEST(nonfinite_force_is_refused) {
                 CHECK(ps_world_state_hash(w) == h, "guard %d adaptive %d late %d: state changed",
                       guard, adaptive, late);
                 CHECK(ps_world_time(w) == 0.1 && ps_world_steps(w) == 0, "time/steps changed");
-                CHECK(strstr(ps_world_last_error(w), "not finite") != NULL, "message: %s",
+                CHECK(ERROR_SAYS(w, "not finite"), "message: %s",
                       ps_world_last_error(w));
                 /* the process lives and the world still works once the cause is gone */
                 ps_world_remove_system(w, ps_world_system_at(w, ps_world_system_count(w) - 1));
@@ -671,7 +671,7 @@ TEST(minimum_step_underflow_is_refused) {
         CHECK(bad_evals > 0 && bad_evals <= 300, "%ld force evaluations before giving up", bad_evals);
         CHECK(ps_world_state_hash(w) == h, "guard %d: state changed", guard);
         CHECK(ps_world_time(w) == 0, "time changed");
-        CHECK(strstr(ps_world_last_error(w), "minimum") != NULL, "message: %s",
+        CHECK(ERROR_SAYS(w, "minimum"), "message: %s",
               ps_world_last_error(w));
         /* the same force is harmless in fixed-step mode (bounded, finite) */
         CHECK_OK(ps_world_set_tolerances(w, 0, 0));
@@ -729,7 +729,7 @@ TEST(switching_between_steps) {
     /* refused names leave the integrator as it was */
     CHECK_STATUS(ps_world_set_integrator(w, "gsl:nope"), PS_ERR_NOT_FOUND);
     CHECK_STATUS(ps_world_set_integrator(w, "gsl:msadams"), PS_ERR_UNSUPPORTED);
-    CHECK(strstr(ps_world_last_error(w), "msadams") != NULL, "message: %s", ps_world_last_error(w));
+    CHECK(ERROR_SAYS(w, "msadams"), "message: %s", ps_world_last_error(w));
     CHECK(strcmp(ps_world_integrator(w), "gsl:rk4") == 0, "integrator %s", ps_world_integrator(w));
     CHECK_OK(ps_world_step(w, 0.01, 1));
     test_world_free(w);
@@ -761,7 +761,7 @@ TEST(creation_and_arena) {
     CHECK_OK(ps_world_init(buf, sizeof buf, &d, &w));
     if (w) {
         CHECK_STATUS(ps_world_set_integrator(w, "gsl:rk4"), PS_ERR_UNSUPPORTED);
-        CHECK(strstr(ps_world_last_error(w), "arena") != NULL, "message: %s", ps_world_last_error(w));
+        CHECK(ERROR_SAYS(w, "arena"), "message: %s", ps_world_last_error(w));
         CHECK(strcmp(ps_world_integrator(w), "verlet") == 0, "integrator %s", ps_world_integrator(w));
         ps_world_destroy(w);
     }
@@ -803,7 +803,7 @@ TEST(gsl_names_unsupported) {
     if (!w) return;
     for (int s = 0; s < NSTEPPERS; s++) {
         CHECK_STATUS(ps_world_set_integrator(w, gsl_names[s]), PS_ERR_UNSUPPORTED);
-        CHECK(strstr(ps_world_last_error(w), HOW) != NULL, "%s: message '%s' lacks '%s'",
+        CHECK(ERROR_SAYS(w, HOW), "%s: message '%s' lacks '%s'",
               gsl_names[s], ps_world_last_error(w), HOW);
         CHECK(strcmp(ps_world_integrator(w), "verlet") == 0, "integrator %s", ps_world_integrator(w));
     }

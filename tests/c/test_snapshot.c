@@ -543,7 +543,7 @@ TEST(forged_bytes_rejected_or_consistent) {
                   ps_status_str(s2));
         } else {
             refused++;
-            int cleared = strstr(ps_world_last_error(t), "cleared") != NULL;
+            int cleared = ERROR_SAYS(t, "cleared");
             CHECK(unchanged(t, snap_b, tn) || cleared, "byte %zu: refused (%s) but changed the target: %s",
                   i, ps_status_str(st), ps_world_last_error(t));
         }
@@ -675,7 +675,7 @@ TEST(save_api_and_classes) {
     size_t bn = save(b, snap_t);
     memcpy(work, snap_t, bn);
     CHECK_STATUS(ps_world_load(b, snap_a, need), PS_ERR_NOT_FOUND);
-    CHECK(strstr(ps_world_last_error(b), "test_tether") != NULL, "message names the class: %s",
+    CHECK(ERROR_SAYS(b, "test_tether"), "message names the class: %s",
           ps_world_last_error(b));
     CHECK(unchanged(b, work, bn), "not-found changed the world");
     /* a class with state but no hooks cannot be saved */
@@ -683,7 +683,7 @@ TEST(save_api_and_classes) {
     CHECK_OK(ps_world_add_system(a, &unsaveable_class, &td, NULL));
     CHECK(ps_world_save_size(a) == 0, "unsaveable world has a size");
     CHECK_STATUS(ps_world_save(a, snap_a, SNAP_MAX, &got), PS_ERR_UNSUPPORTED);
-    CHECK(strstr(ps_world_last_error(a), "test_unsaveable") != NULL, "message: %s",
+    CHECK(ERROR_SAYS(a, "test_unsaveable"), "message: %s",
           ps_world_last_error(a));
     test_world_free(a);
     test_world_free(b);

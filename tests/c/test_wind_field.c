@@ -322,7 +322,7 @@ TEST(user_field_matches_builtin) {
     CHECK(ps_world_state_hash(b) == before, "refused step changes nothing");
 #ifndef PS_NO_SNAPSHOT
     CHECK(ps_world_save_size(b) == 0, "a user field cannot be saved");
-    CHECK(strstr(ps_world_last_error(b), "user field") != NULL, "says why: %s", ps_world_last_error(b));
+    CHECK(ERROR_SAYS(b, "user field"), "says why: %s", ps_world_last_error(b));
 #endif
     test_world_free(a);
     test_world_free(b);
@@ -367,7 +367,7 @@ TEST(bad_input) {
     char msg[128];
     ps_field_def f = vortex_def(1, 0);
     CHECK_STATUS(ps_field_check(&f, msg, sizeof msg), PS_ERR_INVALID_ARG);
-    CHECK(strstr(msg, "core_radius") != NULL, "%s", msg);
+    CHECK(MSG_SAYS(msg, "core_radius"), "%s", msg);
     f = vortex_def(1, 1);
     f.axis = v3(0, 0, 0);
     CHECK_STATUS(ps_field_check(&f, msg, sizeof msg), PS_ERR_INVALID_ARG);

@@ -640,7 +640,7 @@ TEST(local_only_worlds) {
     ps_spring_def sd = ps_spring_def_default();
     ps_system *sp = NULL;
     CHECK_STATUS(ps_add_springs(w, &sd, &sp), PS_ERR_UNSUPPORTED);
-    CHECK(sp == NULL && strstr(ps_world_last_error(w), "local_only") != NULL, "%s",
+    CHECK(sp == NULL && ERROR_SAYS(w, "local_only"), "%s",
           ps_world_last_error(w));
 #endif
 #ifndef PS_NO_FLOCK
@@ -973,7 +973,7 @@ TEST(nonfinite_guard) {
                 CHECK(ps_world_state_hash(w) == h0 && fingerprint(w) == fp0,
                       "%s full=%d sub=%d: state restored", integ[k], full, sub);
                 CHECK(ps_world_time(w) == t0 && ps_world_steps(w) == s0, "time and steps");
-                CHECK(strstr(ps_world_last_error(w), "non-finite") != NULL, "message: %s",
+                CHECK(ERROR_SAYS(w, "non-finite"), "message: %s",
                       ps_world_last_error(w));
                 /* a good step afterwards clears the bad id */
                 CHECK_OK(ps_world_step(w, (ps_real)1e-3, sub));

@@ -184,6 +184,9 @@ uint64_t ps_world_random_u64(ps_world *w);
 ps_real ps_world_random_real(ps_world *w); /* uniform in [0, 1) */
 
 /* Message of the last failed call on this world ("" if none). */
+/* Build switch -DPS_NO_ERROR_TEXT (firmware; docs/mcu.md): the message is then only the
+ * status name ("PS_ERR_INVALID_ARG"): the library carries no formatter and no message
+ * texts. The statuses are the same. */
 const char *ps_world_last_error(const ps_world *w);
 
 /* Memory the world owns: allocated through it, freed through it (arena worlds take it

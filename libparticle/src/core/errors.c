@@ -25,6 +25,7 @@ ps_status ps__enter(ps_world *w, int allow) {
 const char *ps_version(void) { return PS_VERSION_STRING; }
 int ps_version_number(void) { return PS_VERSION_NUMBER; }
 
+#ifndef PS_NO_ERROR_TEXT
 typedef struct sink {
     char *out;
     size_t size, len;
@@ -121,6 +122,24 @@ ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...) {
         va_end(ap);
     }
     return st;
+}
+
+#else
+int ps__vec_finite(const ps_vec3 *a) {
+    return PS_ISFINITE(a->x) && PS_ISFINITE(a->y) && PS_ISFINITE(a->z);
+}
+
+ps_status ps__fail_status(ps_world *w, ps_status st) {
+    if (w) ps__copy_str(w->err, sizeof w->err, ps_status_str(st));
+    return st;
+}
+#endif /* PS_NO_ERROR_TEXT */
+
+void ps__copy_str(char *out, size_t size, const char *src) {
+    size_t i = 0;
+    if (!size) return;
+    for (; src[i] && i + 1 < size; i++) out[i] = src[i];
+    out[i] = '\0';
 }
 
 void ps__clear_error(ps_world *w) {

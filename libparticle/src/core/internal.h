@@ -186,9 +186,25 @@ struct ps_world {
  * passed as PS_RV(x): a struct, so the float build never promotes to double). */
 typedef struct ps_rbox { ps_real v; } ps_rbox;
 #define PS_RV(x) ((ps_rbox){(ps_real)(x)})
+#ifndef PS_NO_ERROR_TEXT
 ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...);
-void ps__clear_error(ps_world *w);
 size_t ps__format(char *out, size_t size, const char *fmt, ...);
+#else
+/* -DPS_NO_ERROR_TEXT (firmware; docs/mcu.md): no formatter and no message texts in the
+ * image; the world's last error is the status name ("PS_ERR_INVALID_ARG"), a validate
+ * hook's message is empty. The format and its arguments are not evaluated: none may have
+ * side effects, and a variable used only in a message needs a (void) use of its own. */
+ps_status ps__fail_status(ps_world *w, ps_status st);
+#define ps__fail(w, st, ...) ps__fail_status((w), (st))
+static inline size_t ps__format_none(char *out, size_t size) {
+    if (out && size) out[0] = '\0';
+    return 0;
+}
+#define ps__format(out, size, ...) ps__format_none((out), (size))
+#endif
+void ps__clear_error(ps_world *w);
+/* Copies the string src into out (size bytes, truncated, always terminated). */
+void ps__copy_str(char *out, size_t size, const char *src);
 
 /* Hooks run while the world is busy (system.h, "What a hook may call"): during the
  * sub-steps (begin, force, collide, post hooks; ps_world_compute_forces) nothing that
@@ -313,8 +329,13 @@ static inline int ps__spring_force(ps_real lx, ps_real ly, ps_real lz, ps_real d
 }
 
 /* Vector helpers. */
+#ifdef PS_NO_ERROR_TEXT
+/* the size-first firmware build: one copy (errors.c) instead of one per caller */
+int ps__vec_finite(const ps_vec3 *a);
+#else
 static inline int ps__vec_finite(const ps_vec3 *a) {
     return PS_ISFINITE(a->x) && PS_ISFINITE(a->y) && PS_ISFINITE(a->z);
 }
+#endif
 
 #endif

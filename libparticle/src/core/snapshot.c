@@ -275,6 +275,7 @@ typedef struct parser {
 
 /* The first problem found wins; later reads return zeros. */
 static int bad(parser *q, ps_status st, const char *what) {
+    (void)what; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
     if (q->st == PS_OK) {
         q->st = st;
         ps__fail(q->w, st, "snapshot rejected: %s (payload byte %zu)", what, q->pos);
@@ -848,7 +849,7 @@ static ps_status load_arena(ps_world *w, const snap *sn) {
     st = add_systems(w, sn);
     if (st != PS_OK) {
         char why[PS_ERR_MAX];
-        ps__format(why, sizeof why, "%s", w->err);
+        ps__copy_str(why, sizeof why, w->err);
         while (w->nsystems) ps_world_remove_system(w, w->order[w->nsystems - 1]);
         w->count = 0;
         w->nslots = 0;

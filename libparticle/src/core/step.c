@@ -365,7 +365,7 @@ ps_status ps_world_set_integrator(ps_world *w, const char *name) {
     if (w->integ->fini) w->integ->fini(w, w->integ_state);
     w->integ_state = istate;
     w->integ = ic;
-    ps__format(w->integ_name, sizeof w->integ_name, "%s", ic->name);
+    ps__copy_str(w->integ_name, sizeof w->integ_name, ic->name);
     return PS_OK;
 }
 

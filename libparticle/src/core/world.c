@@ -128,7 +128,7 @@ static ps_status setup(ps_world *w, const ps_world_def *def) {
     w->systems = (ps_system *)blocks[k++];
     w->order = (ps_system **)blocks[k++];
     for (int c = 0; c < PS_COL_BUILTIN; c++) {
-        ps__format(w->cols[c].name, PS_COLUMN_NAME, "%s", builtin_name[c]);
+        ps__copy_str(w->cols[c].name, PS_COLUMN_NAME, builtin_name[c]);
         w->cols[c].esize = builtin_esize[c];
         w->cols[c].data = c == PS_COL_F && def->local_only ? NULL : blocks[k++];
     }
@@ -141,7 +141,7 @@ static ps_status setup(ps_world *w, const ps_world_def *def) {
 static void init_fields(ps_world *w, const ps_world_def *def, const ps_integrator_class *ic) {
     w->local_only = def->local_only ? 1 : 0;
     w->integ = ic;
-    ps__format(w->integ_name, sizeof w->integ_name, "%s", ic->name);
+    ps__copy_str(w->integ_name, sizeof w->integ_name, ic->name);
     w->rtol = def->rtol;
     w->atol = def->atol;
     w->substeps = def->substeps;
@@ -384,6 +384,7 @@ static int lookup(const ps_world *w, ps_id id, size_t *row) {
 int ps_alive(const ps_world *w, ps_id id) { return w && lookup(w, id, NULL); }
 
 static ps_status stale(ps_world *w, ps_id id) {
+    (void)id; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
     return ps__fail(w, PS_ERR_STALE_ID, "id %llu (slot %u, generation %u) is not a live particle",
                     (unsigned long long)id, (unsigned)(id & 0xFFFFFFFFu), (unsigned)(id >> 32));
 }
@@ -420,6 +421,7 @@ static ps_status bad_mass(ps_world *w, size_t i, ps_real m) {
 
 static ps_status check_particle(ps_world *w, size_t i, const ps_vec3 *p, const ps_vec3 *v,
                                 ps_real m) {
+    (void)i; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
     if (!ps__vec_finite(p))
         return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: position is not finite", i);
     if (v && !ps__vec_finite(v))
@@ -615,7 +617,7 @@ ps_status ps_world_add_column(ps_world *w, const char *name, size_t elem_size, i
                         "no memory for column '%s' (arena worlds: raise def.arena_extra)", name);
     memset(d, 0, w->cap * elem_size);
     ps_column *c = &w->cols[w->ncols];
-    ps__format(c->name, PS_COLUMN_NAME, "%s", name);
+    ps__copy_str(c->name, PS_COLUMN_NAME, name);
     c->esize = elem_size;
     c->data = d;
     *out_index = w->ncols++;

@@ -55,6 +55,7 @@
 /* GSL's ODE solvers are double precision and the float build does no double arithmetic:
  * the names are known, and refused with a reason. */
 static ps_status float_init(ps_world *w, void **state, const char *name) {
+    (void)name; /* in the message only (-DPS_NO_ERROR_TEXT drops it) */
     *state = NULL;
     return ps__fail(w, PS_ERR_UNSUPPORTED,
                     "integrator '%s' needs the double build: GSL's ODE solvers work in double "
@@ -313,6 +314,7 @@ static ps_status gsl_step(const ps_block *b, ps_real t, ps_real h) {
     if (g->fail != PS_OK) return g->fail; /* a force system's own status and message */
     if (bad != (size_t)-1) {
         size_t r = (bad % n3) / 3;
+        (void)r; /* in the message only (-DPS_NO_ERROR_TEXT drops it) */
         return ps__fail(w, PS_ERR_INTEGRATOR,
                         "%s: particle %llu (row %zu) would become non-finite near t = %g: a "
                         "force was not finite (or the state overflowed); step refused", g->name,

@@ -907,6 +907,7 @@ size_t ps_fluid_tank_count(const ps_vec3 *lo, const ps_vec3 *hi, ps_real spacing
 static ps_status check_build(ps_world *w, const char *what, const ps_vec3 *lo, const ps_vec3 *hi,
                              ps_real spacing, ps_real rest_density, uint32_t dim, size_t count,
                              ps_real *mass) {
+    (void)what; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
     if (!lo || !hi) return ps__fail(w, PS_ERR_INVALID_ARG, "%s: lo and hi must not be NULL", what);
     if (dim != 2 && dim != 3)
         return ps__fail(w, PS_ERR_INVALID_ARG, "%s: dim must be 2 or 3, got %u", what,
