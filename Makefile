@@ -314,8 +314,8 @@ clean:
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
 # + gravity, drag, wind (uniform, vortex and gust fields), springs, planes: the goal
 # configuration, MCU_GOAL_PLUGINS with MCU_GOAL_SWITCHES (make mcu-goal, which make mcu
-# runs). Measured 24424: met, 152 to spare (core 9292, integrators 1474, collide 6668,
-# spring 3804, wind 2560, gravity 418, drag 208; the neighbour grid, src/spatial, is not
+# runs). Measured 24566: met, 10 to spare (core 9460, integrators 1474, collide 6668,
+# spring 3804, wind 2534, gravity 418, drag 208; the neighbour grid, src/spatial, is not
 # part of it: none of these plugins uses it). The wind fields took about 2.2 KiB; the
 # room came from PS_NO_ERROR_TEXT (about 2.2 KiB of .text and 6 KiB of .rodata over the
 # goal plugins, and ps__vec_finite out of line in that build: 184 bytes of .text).

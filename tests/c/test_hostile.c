@@ -117,7 +117,7 @@ static void check_bounded_load(const unsigned char *snap, size_t n, const char *
     CHECK(took <= bound, "%s: the load asked for %zu bytes, the bound is %zu (%zu-byte snapshot)",
           what, took, bound, n);
     CHECK(st == PS_ERR_CAPACITY, "%s: %s: %s", what, ps_status_str(st), ps_world_last_error(t));
-    CHECK(strstr(ps_world_last_error(t), "limit") != NULL, "%s: message '%s'", what,
+    CHECK(ERROR_SAYS(t, "limit"), "%s: message '%s'", what,
           ps_world_last_error(t));
     CHECK(unchanged(t, snap_b, bn), "%s: the refused load changed the world", what);
     /* an explicit limit: the same load within a larger one is not refused for memory */

@@ -83,12 +83,14 @@ TEST(vortex_tracers) {
 
 static double vnorm2(ps_vec3 a) { return (double)a.x * a.x + (double)a.y * a.y + (double)a.z * a.z; }
 
-/* deterministic points in [lo, lo + size)^3 */
+#if !defined(PS_NO_WIND_TURBULENCE) || !defined(PS_NO_WIND_GRID)
+/* deterministic points in [lo, lo + size)^3 (for the turbulence and grid tests) */
 static uint64_t lcg_state = 12345;
 static double urand(void) {
     lcg_state = lcg_state * 6364136223846793005ull + 1442695040888963407ull;
     return (double)(lcg_state >> 11) * (1.0 / 9007199254740992.0);
 }
+#endif
 
 #ifndef PS_NO_WIND_TURBULENCE
 static ps_field_def turb_def(double amp, double L, uint32_t seed) {

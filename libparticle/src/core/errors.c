@@ -126,7 +126,8 @@ ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...) {
 
 #else
 int ps__vec_finite(const ps_vec3 *a) {
-    return PS_ISFINITE(a->x) && PS_ISFINITE(a->y) && PS_ISFINITE(a->z);
+    ps_real s = a->x * (ps_real)0 + a->y * (ps_real)0 + a->z * (ps_real)0;
+    return s == s; /* a finite component times 0 is 0, inf * 0 and NaN * 0 are NaN (IEEE 754) */
 }
 
 ps_status ps__fail_status(ps_world *w, ps_status st) {

@@ -415,6 +415,8 @@ static ps_status make_room(ps_world *w, size_t n) {
 
 /* (one message for spawn and ps_set_mass: i is the index in a spawn batch, 0 for one) */
 static ps_status bad_mass(ps_world *w, size_t i, ps_real m) {
+    (void)i; /* in the message only (-DPS_NO_ERROR_TEXT drops it) */
+    (void)m;
     return ps__fail(w, PS_ERR_INVALID_ARG, "particle %zu: mass must be finite and > 0 (with a "
                     "finite, non-zero 1/m), got %g", i, PS_RV(m));
 }

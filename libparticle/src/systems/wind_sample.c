@@ -45,7 +45,12 @@ static ps_status fail(char *msg, size_t n, ps_status st, const char *text) {
 }
 #define FAIL(st, text) return fail(msg, n, st, text)
 
-static int vfinite(const ps_vec3 *v) { return F_FINITE(v->x) && F_FINITE(v->y) && F_FINITE(v->z); }
+/* all three finite: a component times zero is 0 for a finite one and NaN for inf or NaN
+ * (IEEE 754; the library is built without -ffast-math), so the sum is NaN unless all are */
+static int vfinite(const ps_vec3 *v) {
+    ps_real s = v->x * (ps_real)0 + v->y * (ps_real)0 + v->z * (ps_real)0;
+    return s == s;
+}
 
 static ps_status check_box(const ps_field_def *f, char *msg, size_t n, int grid) {
     const ps_real *lo = &f->lo.x, *hi = &f->hi.x;
@@ -65,7 +70,8 @@ ps_status ps_field_check(const ps_field_def *f, char *msg, size_t n) {
         return PS_OK;
     case PS_FIELD_VORTEX: {
         const ps_real a2 = f->axis.x * f->axis.x + f->axis.y * f->axis.y + f->axis.z * f->axis.z;
-        if (!vfinite(&f->center) || !vfinite(&f->axis) || !F_FINITE(a2) || !(a2 > 0))
+        /* (a2 is finite only if every axis component is: no separate check of the axis) */
+        if (!vfinite(&f->center) || !F_FINITE(a2) || !(a2 > 0))
             FAIL(PS_ERR_INVALID_ARG, "vortex field: center and axis must be finite, axis non-zero");
         if (!F_FINITE(f->circulation)) FAIL(PS_ERR_INVALID_ARG, "vortex field: circulation must be finite");
         if (!F_FINITE(f->core_radius) || !(f->core_radius > 0))
@@ -157,9 +163,13 @@ static void gust(const ps_field_def *f, ps_real t, size_t n, const ps_vec3 *x, p
         if (!(ph < f->duty)) return;           /* off */
     }
     for (size_t i = 0; i < n; i++) {
-        const ps_real s = ramp(x[i].x - f->lo.x, f->edge) * ramp(f->hi.x - x[i].x, f->edge) *
-                          ramp(x[i].y - f->lo.y, f->edge) * ramp(f->hi.y - x[i].y, f->edge) *
-                          ramp(x[i].z - f->lo.z, f->edge) * ramp(f->hi.z - x[i].z, f->edge);
+        /* the product of the six edge ramps, multiplied in the order x lo, x hi, y lo, ... */
+        const ps_real *xi = &x[i].x, *lo = &f->lo.x, *hi = &f->hi.x;
+        ps_real s = 1;
+        for (int a = 0; a < 3; a++) {
+            s *= ramp(xi[a] - lo[a], f->edge);
+            s *= ramp(hi[a] - xi[a], f->edge);
+        }
         out[i].x += s * f->velocity.x;
         out[i].y += s * f->velocity.y;
         out[i].z += s * f->velocity.z;
