@@ -263,7 +263,14 @@ def test_interrupted_sweep_resumes_to_the_same_outputs(tmp_path, capsys):
     while time.time() < t_end and len(glob.glob(os.path.join(out, "member-*.npz"))) < 2:
         time.sleep(0.01)
     os.killpg(p.pid, signal.SIGINT)
-    _, err = p.communicate(timeout=60)
+    try:
+        _, err = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # say which processes were left, then clean up
+        left = subprocess.run(["ps", "-o", "pid,stat,etime,args", "-g", str(p.pid)],
+                              capture_output=True, text=True).stdout
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        raise AssertionError("the sweep did not stop 60 s after Ctrl-C; its processes:\n" + left)
     assert p.returncode == 130, err
     assert "interrupted" in err and len(err.strip().splitlines()) == 1, err
     man = json.load(open(os.path.join(out, "manifest.json")))

@@ -637,6 +637,14 @@ def _process(jobs, workers, address, retries):
     queue = list(jobs)
     lost = {}
     pool = None
+    # Ctrl-C while the pool's locks are held (in `wait`, in `submit`) can leave one of
+    # them taken, and then the pool's shutdown never returns: the handler only notes it,
+    # and it is raised here, between the pool's calls (the wait below polls for it).
+    import signal
+    interrupted = []
+    old_handler = None
+    if threading.current_thread() is threading.main_thread():
+        old_handler = signal.signal(signal.SIGINT, lambda signum, frame: interrupted.append(signum))
     try:
         while queue:
             pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
@@ -653,13 +661,19 @@ def _process(jobs, workers, address, retries):
                         broken = True
                 if not inflight:
                     break
-                done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+                done = ()
+                while not done:
+                    if interrupted:
+                        raise KeyboardInterrupt
+                    done, _ = wait(list(inflight), timeout=0.1, return_when=FIRST_COMPLETED)
                 for fut in done:
                     spec, path = inflight.pop(fut)
                     try:
                         row = fut.result()
                         row["attempts"] = lost.get(spec["index"], 0) + 1
                         yield spec, row
+                        if interrupted:  # while the caller had the row
+                            raise KeyboardInterrupt
                     except BrokenProcessPool:
                         broken = True
                         lost[spec["index"]] = lost.get(spec["index"], 0) + 1
@@ -672,9 +686,16 @@ def _process(jobs, workers, address, retries):
             pool.shutdown(wait=True)
             pool = None
     finally:
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
         if pool is not None:  # interrupted: stop the workers now
-            for p in list(getattr(pool, "_processes", {}).values()):
+            procs = list(getattr(pool, "_processes", {}).values())
+            for p in procs:
                 p.terminate()
+            for p in procs:
+                p.join(5)
+                if p.is_alive():
+                    p.kill()
             pool.shutdown(wait=True, cancel_futures=True)
 
 
