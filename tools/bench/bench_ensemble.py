@@ -48,7 +48,7 @@ def main():
     serial = None
     for ex in a.executors.split(","):
         with tempfile.TemporaryDirectory() as out:
-            t = time.perf_counter()
+            t, t0 = time.perf_counter(), time.time()
             try:
                 res = lp.ensemble.run("flock", seeds=a.members, steps=a.steps, executor=ex,
                                       workers=a.workers, out=out)
@@ -61,13 +61,19 @@ def main():
             serial = wall
         ratio = "" if serial is None else "  %.2fx serial" % (wall / serial)
         # the members' own wall times (measured where they ran): their sum over the
-        # sweep's wall is the parallelism the machine gave (2 on 2 idle cores)
+        # sweep's wall is the parallelism the machine gave, start-up included; "overlap"
+        # is that sum over the span from the first member's start to the last one's end
+        # (2 when two members ran side by side all along); "start-up" is the time from
+        # the call to the first member's start, "after" from the last end to the return
         member = sum(r["wall"] for r in res.rows)
+        first = min(r["started"] for r in res.rows)
+        last = max(r["started"] + r["wall"] for r in res.rows)
         print("%-22s %7.2f s%s  (%.2fx the hand loop)  members %.2f s each, parallelism "
-              "%.2f  hashes %s" % (
+              "%.2f, overlap %.2f, start-up %.2f s, after %.2f s  hashes %s" % (
                   ex if ex == "serial" else "%s, %d workers" % (ex, a.workers), wall, ratio,
                   wall / hand, member / len(res.rows), member / wall,
-                  "equal" if same else "DIFFER"))
+                  member / (last - first), first - t0, t0 + wall - last,
+                  "equal" if same else "DIFFER"), flush=True)
         if not same:
             return 1
     return 0

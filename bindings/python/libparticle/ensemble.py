@@ -31,6 +31,7 @@ that dies mid-member has the member run again by another worker (up to ``retries
 times); Ctrl-C stops the sweep leaving only complete member files and a manifest whose
 ``missing`` lists the members still to run.
 """
+import contextlib
 import csv
 import glob
 import hashlib
@@ -242,7 +243,7 @@ def _run_member(spec, path=None):
     import libparticle as lp
     from .scene import Scene, SceneError
 
-    t0 = _time.perf_counter()
+    started, t0 = _time.time(), _time.perf_counter()
     frames = {"step": [], "time": [], "ids": [], "pos": [], "vel": []}
     status, error, w = "done", None, None
 
@@ -275,7 +276,7 @@ def _run_member(spec, path=None):
            "params": spec["params"], "seed": spec["seed"], "steps": steps, "dt": spec["dt"],
            "every": every, "steps_done": done, "status": status, "error": error,
            "state_hash": None, "particles": None, "time": None, "kinetic": None,
-           "potential": None, "wall": wall, "pid": os.getpid(),
+           "potential": None, "wall": wall, "started": started, "pid": os.getpid(),
            "host": os.uname().nodename if hasattr(os, "uname") else ""}
     if w is not None:
         row.update(state_hash="0x%016x" % w.state_hash(), particles=len(w), time=w.time,
@@ -744,29 +745,44 @@ def _dask(jobs, workers, address, retries):
             cluster.close()
 
 
-def _ray_local_init(ray, workers):
-    """A local Ray whose servers all listen on 127.0.0.1: Ray binds them to the node's
-    address, which on Linux it takes from the network unless told this is a one-machine
-    setup (the switch it uses on macOS and Windows); dashboard off; the workers import
-    libparticle from where this process does."""
+@contextlib.contextmanager
+def _ray_one_machine(env=None):
+    """While it is entered, Ray treats this machine as a one-machine cluster: it binds its
+    servers to 127.0.0.1 and leaves a loopback address as it is. On Linux Ray otherwise
+    takes the node's address from the network, binds to that, and rewrites 127.0.0.1 in
+    an address to connect to into it (the switch is the one Ray uses on macOS and
+    Windows). `env`: more variables for the same time (the local Ray's processes inherit
+    the environment of the ray.init call)."""
     from ray._private import ray_constants
 
-    var = ray_constants.ENABLE_RAY_CLUSTERS_ENV_VAR
-    old_env, old_flag = os.environ.get(var), ray_constants.ENABLE_RAY_CLUSTER
+    env = dict(env or {}, **{ray_constants.ENABLE_RAY_CLUSTERS_ENV_VAR: "0"})
+    old_env = {k: os.environ.get(k) for k in env}
+    old_flag = ray_constants.ENABLE_RAY_CLUSTER
+    os.environ.update(env)
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = old_flag
+        for k, v in old_env.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _ray_local_init(ray, workers):
+    """A local Ray whose servers all listen on 127.0.0.1 (:func:`_ray_one_machine`),
+    dashboard off. The workers import libparticle from where this process does: through
+    PYTHONPATH in the environment the local Ray's processes inherit. Not through a
+    runtime_env: a task with one waits for a worker started for that env (about 5 s here
+    before the first member ran) while the workers Ray started with the node sit idle."""
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path = os.pathsep.join([here] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
                                      if p])
-    os.environ[var] = "0"
-    ray_constants.ENABLE_RAY_CLUSTER = False
-    try:
+    with _ray_one_machine({"PYTHONPATH": path}):
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False, runtime_env={"env_vars": {"PYTHONPATH": path}})
-    finally:
-        ray_constants.ENABLE_RAY_CLUSTER = old_flag
-        if old_env is None:
-            del os.environ[var]
-        else:
-            os.environ[var] = old_env
+                 configure_logging=False)
 
 
 def _ray(jobs, workers, address, retries):
