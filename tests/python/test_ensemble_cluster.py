@@ -1,11 +1,17 @@
 """Ensembles on Dask and Ray (make test-ensemble, which installs the extras first; CI
-runs it): the members give the state hashes of the serial run, bit for bit, and a Dask
-worker killed mid-member costs nothing but time. Everything listens on 127.0.0.1 only.
+runs it): the members give the state hashes of the serial run, bit for bit, on a cluster
+the sweep starts and on one already running that it is pointed at (`address`), and a
+Dask worker killed mid-member costs nothing but time. Everything listens on 127.0.0.1
+only.
 
 Without the extras these tests are skipped, except with LP_REQUIRE_EXTRAS=1 (CI), where
 a missing extra is a failure."""
+import faulthandler
 import os
+import select
 import signal
+import subprocess
+import sys
 import threading
 import time
 
@@ -102,6 +108,117 @@ def test_ray_local_equals_serial(serial, tmp_path):
     assert watch.new() == set(), "the local Ray must listen on 127.0.0.1 only"
     assert res.hashes == serial
     assert all(r["pid"] != os.getpid() for r in res.rows)
+
+
+def test_dask_scheduler_address(serial, tmp_path):
+    """address= a running scheduler's address (a string, as --address gives it): the
+    members run on that cluster's workers, and the sweep leaves the cluster running
+    (it closes only the client it opened)."""
+    need("distributed")
+    import logging
+    from dask.distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        pids = set(client.run(os.getpid).values())
+        res = lp.ensemble.run("flock", seeds=SEEDS, steps=STEPS, executor="dask",
+                              address=cluster.scheduler_address, out=str(tmp_path / "a"))
+        assert res.hashes == serial
+        assert {r["pid"] for r in res.rows} <= pids, "members ran outside the cluster"
+        assert client.submit(os.getpid, pure=False).result(timeout=60) in pids
+
+
+# a Ray head of its own: the sweep's local Ray (127.0.0.1 only), its GCS address on
+# stdout, alive until its stdin closes
+RAY_HEAD = """
+import sys, ray
+from libparticle import ensemble
+ensemble._ray_local_init(ray, 2)
+print(ray.get_runtime_context().gcs_address, flush=True)
+sys.stdin.read()
+ray.shutdown()
+"""
+
+
+def descendants(root):
+    """The pids of the processes under `root` (from /proc)."""
+    children = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open("/proc/%s/stat" % d) as f:
+                    ppid = int(f.read().rpartition(")")[2].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue  # gone meanwhile
+            children.setdefault(ppid, []).append(int(d))
+    out, todo = set(), [root]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            if c not in out:
+                out.add(c)
+                todo.append(c)
+    return out
+
+
+class Under(threading.Thread):
+    """Samples the processes under `root` while a sweep runs (Ray's workers of a job
+    end when its driver disconnects: afterwards they are gone)."""
+
+    def __init__(self, root):
+        super().__init__(daemon=True)
+        self.root, self.seen, self.halt = root, set(), threading.Event()
+        self.start()
+
+    def run(self):
+        while not self.halt.wait(0.05):
+            self.seen |= descendants(self.root)
+
+    def done(self):
+        self.halt.set()
+        self.join()
+        return self.seen
+
+
+def test_ray_address_of_a_running_local_ray(serial, tmp_path):
+    """address= the GCS address (127.0.0.1:PORT) of a Ray started by another process
+    (a subprocess here): the members run on that Ray's workers (processes under it), the
+    hashes equal serial, and the sweep disconnects without stopping it. On Linux Ray
+    rewrites 127.0.0.1 in an address into the network address unless told it is on one
+    machine: then the connection would wait for a server that is not there."""
+    need("ray")
+    faulthandler.dump_traceback_later(240, exit=True)  # a hung connection fails the run
+    err = tmp_path / "head.err"
+    with open(err, "w") as f:
+        head = subprocess.Popen([sys.executable, "-c", RAY_HEAD], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=f, text=True,
+                                start_new_session=True)
+    try:
+        ready, _, _ = select.select([head.stdout], [], [], 120)
+        address = head.stdout.readline().strip() if ready else ""
+        assert address.startswith("127.0.0.1:"), "the Ray head did not start (120 s): " \
+            "%r\n%s" % (address, err.read_text()[-2000:])
+        watch, under = Watch(), Under(head.pid)
+        res = lp.ensemble.run("flock", seeds=SEEDS, steps=STEPS, executor="ray",
+                              address=address, out=str(tmp_path / "r"))
+        assert watch.new() == set(), "connecting must not open a non-loopback listener"
+        assert res.hashes == serial
+        # (a Ray the sweep started itself would run them in processes under this one,
+        # beside the head, not under it)
+        assert {r["pid"] for r in res.rows} <= under.done(), \
+            "members ran outside the Ray at the address"
+        assert head.poll() is None, "the sweep must leave a Ray it did not start running"
+        import ray
+        assert not ray.is_initialized()
+    finally:
+        faulthandler.cancel_dump_traceback_later()
+        head.stdin.close()
+        try:
+            head.wait(60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait(10)
 
 
 def test_killed_dask_worker_member_runs_elsewhere(tmp_path):

@@ -771,6 +771,21 @@ def _ray_one_machine(env=None):
                 os.environ[k] = v
 
 
+def _loopback(address):
+    """Whether a Ray address ("host:port") names this machine's loopback."""
+    import ipaddress
+
+    if not isinstance(address, str) or "://" in address or ":" not in address:
+        return False
+    host = address.rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 def _ray_local_init(ray, workers):
     """A local Ray whose servers all listen on 127.0.0.1 (:func:`_ray_one_machine`),
     dashboard off. The workers import libparticle from where this process does: through
@@ -792,6 +807,9 @@ def _ray(jobs, workers, address, retries):
     if not ray.is_initialized():
         if address is None:
             _ray_local_init(ray, workers)
+        elif _loopback(address):  # a Ray on this machine only (as the local one is)
+            with _ray_one_machine():
+                ray.init(address=address)
         else:
             ray.init(address=address)
         started = True
