@@ -347,12 +347,12 @@ def test_ray_loopback_addresses():
     """The Ray addresses lp.ensemble connects to as a one-machine Ray (Ray rewrites a
     loopback host into the network address otherwise): IPv4 and IPv6 loopback and
     localhost with a port; not a remote host, "auto", a ray:// client address or none."""
-    from libparticle import ensemble
-    assert all(ensemble._loopback(a) for a in ("127.0.0.1:6379", "127.0.0.2:1",
-                                               "localhost:6379", "[::1]:6379"))
-    assert not any(ensemble._loopback(a) for a in ("10.0.0.5:6379", "auto", "127.0.0.1",
-                                                   "ray://127.0.0.1:10001", "", None,
-                                                   "head.example.org:6379"))
+    from libparticle._ensemble_executors import _loopback
+    assert all(_loopback(a) for a in ("127.0.0.1:6379", "127.0.0.2:1", "localhost:6379",
+                                      "[::1]:6379"))
+    assert not any(_loopback(a) for a in ("10.0.0.5:6379", "auto", "127.0.0.1",
+                                          "ray://127.0.0.1:10001", "", None,
+                                          "head.example.org:6379"))
 
 
 def test_missing_extra_names_it(monkeypatch):

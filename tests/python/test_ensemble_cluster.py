@@ -134,8 +134,8 @@ def test_dask_scheduler_address(serial, tmp_path):
 # stdout, alive until its stdin closes
 RAY_HEAD = """
 import sys, ray
-from libparticle import ensemble
-ensemble._ray_local_init(ray, 2)
+from libparticle import _ensemble_executors
+_ensemble_executors._ray_local_init(ray, 2)
 print(ray.get_runtime_context().gcs_address, flush=True)
 sys.stdin.read()
 ray.shutdown()
