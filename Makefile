@@ -320,7 +320,7 @@ clean:
 # room came from PS_NO_ERROR_TEXT (about 2.2 KiB of .text and 6 KiB of .rodata over the
 # goal plugins, and ps__vec_finite out of line in that build: 184 bytes of .text).
 # make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
-MCU_TEXT_BUDGET ?= 70850
+MCU_TEXT_BUDGET ?= 74434
 MCU_TEXT_BUDGET_BASE ?= 28672
 MCU_TEXT_BUDGET_PLUGIN ?= 12288
 MCU_TEXT_GOAL := 24576

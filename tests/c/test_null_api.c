@@ -154,6 +154,18 @@ static void null_everything(void) {
     CHECK(ps_fluid_tank_count(NULL, NULL, 1, 3, 1, 0) == 0, "tank count");
     BAD(ps_fluid_tank(NULL, NULL, NULL, 1, 1, 3, 1, 0, 1, NULL, NULL));
 #endif
+#ifndef PS_NO_CONTACTS
+    /* contacts.h */
+    BAD(ps_set_radii(NULL, 1, NULL, NULL));
+    BAD(ps_spawn_sized(NULL, 1, NULL, NULL, NULL, NULL, NULL, NULL));
+    CHECK(ps_world_radii(NULL) == NULL, "radii");
+    NOCRASH(ps_contacts_def_default());
+    BAD(ps_add_contacts(NULL, NULL, NULL));
+    NOCRASH(ps_contacts_bytes(0));
+    BAD(ps_contacts_stiffness(NULL, NULL));
+    BAD(ps_contacts_max_dt(NULL, NULL));
+    BAD(ps_contacts_pairs(NULL, 0, NULL, NULL));
+#endif
     /* grid.h (src/spatial: in every build) */
     NOCRASH(ps_grid_bytes(0, 0));
     BAD(ps_grid_create(NULL, 0, 0, NULL));
@@ -241,6 +253,26 @@ static void null_arguments(ps_world *w) {
     BAD(ps_fluid_block(w, NULL, NULL, 1, 1, 3, 1, NULL, NULL));
     BAD(ps_fluid_tank(w, NULL, NULL, 1, 1, 3, 1, 0, 1, NULL, NULL));
 #endif
+#ifndef PS_NO_CONTACTS
+    BAD(ps_set_radii(w, 2, NULL, NULL));
+    BAD(ps_spawn_sized(w, 2, NULL, NULL, NULL, NULL, NULL, NULL));
+    {
+        ps_vec3 p = v3(0, 0, 0);
+        BAD(ps_spawn_sized(w, 1, &p, NULL, NULL, NULL, NULL, NULL)); /* radius NULL */
+    }
+    CHECK(ps_world_radii(w) == NULL, "no radius column until a radius is set");
+    BAD(ps_add_contacts(w, NULL, NULL));
+    {
+        ps_contacts_def cd = ps_contacts_def_default();
+        ps_system *cs = NULL;
+        CHECK_OK(ps_add_contacts(w, &cd, &cs));
+        BAD(ps_contacts_stiffness(cs, NULL));
+        BAD(ps_contacts_max_dt(cs, NULL));
+        BAD(ps_contacts_pairs(cs, 0, NULL, NULL));
+        BAD(ps_contacts_pairs(cs, 2, NULL, &(size_t){0}));
+        CHECK_OK(ps_world_remove_system(w, cs));
+    }
+#endif
     BAD(ps_grid_create(w, 0, 0, NULL));
     BAD(ps_world_neighbors(w, 1, NULL, 1, 0, 1, 0, NULL, NULL, NULL));
 #ifndef PS_NO_MOUSE
@@ -285,6 +317,13 @@ static void removed_system(ps_world *w) {
 #endif
 #ifndef PS_NO_MOUSE
     BAD(ps_mouse_release(s));
+#endif
+#ifndef PS_NO_CONTACTS
+    ps_real out;
+    size_t total;
+    BAD(ps_contacts_stiffness(s, &out));
+    BAD(ps_contacts_max_dt(s, &out));
+    BAD(ps_contacts_pairs(s, 0, NULL, &total));
 #endif
 #ifndef PS_NO_SPRING
     BAD(ps_springs_clear(s));

@@ -385,6 +385,18 @@ static void def_wind_field(fz_in *in, ps_world *w, void *def, size_t size) {
     d->max_terms = u8(in) % 6; /* 0 is invalid */
 }
 
+static void def_contacts(fz_in *in, ps_world *w, void *def, size_t size) {
+    (void)w;
+    (void)size;
+    ps_contacts_def *d = (ps_contacts_def *)def;
+    d->restitution = fz_real(in);
+    d->friction = fz_real(in);
+    d->stiffness = fz_real(in);
+    d->speed = fz_real(in);
+    d->cohesion = fz_real(in);
+    d->model = u8(in) % 2; /* 1 is invalid */
+}
+
 static ps_id pick_id(fz_in *in, ps_world *w);
 
 /* Plugin-specific calls on a system of that kind (relations, the pointer...). */
@@ -485,6 +497,25 @@ static ps_status call_wind_field(fz_in *in, ps_world *w, ps_system *s) {
     }
 }
 
+/* contacts: radii for a few particles (stale ids and bad radii too), the pairs, the
+ * time-step helper and the stiffness in use */
+static ps_status call_contacts(fz_in *in, ps_world *w, ps_system *s) {
+    ps_id pairs[8], sel[3];
+    ps_real rad[3], out;
+    size_t total, n = u8(in) % 4;
+    switch (u8(in) % 4) {
+    case 0:
+        for (size_t i = 0; i < n; i++) {
+            sel[i] = pick_id(in, w);
+            rad[i] = fz_real(in);
+        }
+        return ps_set_radii(w, n, sel, rad);
+    case 1: return ps_contacts_pairs(s, u8(in) % 5, pairs, &total);
+    case 2: return ps_contacts_max_dt(s, &out);
+    default: return ps_contacts_stiffness(s, &out);
+    }
+}
+
 typedef struct fz_kind {
     const char *name;            /* a built-in class, found with ps_find_system_class */
     const ps_system_class *user; /* or a user class */
@@ -511,14 +542,18 @@ static const fz_kind kinds[] = {
 };
 #define NKINDS (sizeof kinds / sizeof kinds[0])
 /* Kinds reached through another one's pick (a wind is a uniform wind or, on an odd
- * extra byte, a field wind): the first pick's byte keeps meaning what it meant before
- * they joined, so the corpus's inputs keep testing what they were saved for. */
+ * extra byte, a field wind; a fluid is a fluid or, on an odd extra byte, particle
+ * contacts -- both pair forces on the neighbour grid): the first pick's byte keeps
+ * meaning what it meant before they joined, so the corpus's inputs keep testing what
+ * they were saved for. */
 static const fz_kind variants[] = {
     {"wind_field", NULL, def_wind_field, call_wind_field},
+    {"contacts", NULL, def_contacts, call_contacts},
 };
 #define NVARIANTS (sizeof variants / sizeof variants[0])
 static const fz_kind *variant_of(fz_in *in, const fz_kind *k) {
     if (k->name && strcmp(k->name, "wind") == 0 && (u8(in) & 1)) return &variants[0];
+    if (k->name && strcmp(k->name, "fluid") == 0 && (u8(in) & 1)) return &variants[1];
     return k;
 }
 

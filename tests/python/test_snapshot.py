@@ -96,6 +96,13 @@ def _fluid(w):
     w.add(lp.Gravity(group=1))
 
 
+def _contacts(w):
+    rng = np.random.default_rng(5)
+    w.spawn(0.3 * rng.random((30, 3)), vel=rng.random((30, 3)) - 0.5, radius=0.04,
+            mass=0.5 + rng.random(30))
+    w.add(lp.Contacts(restitution=0.6, friction=0.4, stiffness=2e3, cohesion=0.01))
+
+
 def pforce(world, pos, vel, force):
     """A module-level function: picklable by reference."""
     force[:, 0] -= 2.0 * pos[:, 0]
@@ -117,6 +124,8 @@ SCENES = {
 }
 if hasattr(lp, "Fluid"):
     SCENES["fluid"] = (_fluid, "symplectic_euler")
+if hasattr(lp, "Contacts"):
+    SCENES["contacts"] = (_contacts, "verlet")
 ALL = dict(SCENES, python_force=(_python_force, "rk4"))
 
 

@@ -33,6 +33,7 @@ __all__ = [
 from .springs import Mouse, Springs, chain, cloth  # noqa: E402,F401
 from .flock import Flock  # noqa: E402,F401
 from .fluid import Fluid, fluid_block, fluid_tank  # noqa: E402,F401
+from .contacts import Contacts  # noqa: E402,F401
 from .colliders import Box, Plane, Sphere, impacts  # noqa: E402,F401
 from .emitter import Emitter, expiry  # noqa: E402,F401
 from . import fields  # noqa: E402,F401

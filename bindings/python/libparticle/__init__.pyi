@@ -13,6 +13,7 @@ from typing import Any
 
 from . import ensemble as ensemble
 from . import fields as fields
+from .contacts import Contacts as Contacts
 from .colliders import Box as Box, Plane as Plane, Sphere as Sphere, impacts as impacts
 from .emitter import Emitter as Emitter, expiry as expiry
 from .flock import Flock as Flock

@@ -66,6 +66,18 @@ def _real_array(x, name):
     return r
 
 
+def _radii(radius, n):
+    """radius (scalar or (n,)) as a ps_real array of n radii, each 0 or in [5e-16, 5e14]."""
+    r = _real_array(radius, "radius")
+    if r.ndim == 0:
+        r = np.full(n, r, dtype=REAL)
+    if r.shape != (n,):
+        raise ValueError("radius must be a scalar or have shape (%d,), got %s" % (n, r.shape))
+    if n and not ((r == 0) | ((r >= 5e-16) & (r <= 5e14))).all():
+        raise ValueError("radius must be 0 (a point) or in [5e-16, 5e14]")
+    return r
+
+
 def _ids(ids, name="ids"):
     """(uint64 1-D contiguous array, was_scalar)."""
     if isinstance(ids, (bool, np.bool_)):
@@ -284,11 +296,12 @@ class World:
             self._not_busy("World.reserve")
             check(lib.ps_world_reserve(self._w, capacity), self._w)
 
-    def spawn(self, pos, vel=None, mass=1.0, groups=1):
+    def spawn(self, pos, vel=None, mass=1.0, groups=1, radius=0.0):
         """Spawns particles, all or nothing; returns their ids (uint64, shape (n,)).
 
         pos: (n, 3) or (3,); vel: same shape (None: zero); mass: scalar or (n,), finite
-        and > 0; groups: 32-bit mask, scalar or (n,)."""
+        and > 0; groups: 32-bit mask, scalar or (n,); radius: m, scalar or (n,), 0 (a
+        point, the default) or in [5e-16, 5e14] (lp.Contacts uses it)."""
         p = _real_array(pos, "pos")
         if p.shape == (3,):
             p = p.reshape(1, 3)
@@ -320,19 +333,49 @@ class World:
         if g.shape != (n,):
             raise ValueError("groups must be a scalar or have shape (%d,), got %s" % (n, g.shape))
         g = np.ascontiguousarray(g, dtype=np.uint32)
+        rad = _radii(radius, n)
         ids = np.zeros(n, dtype=_ID)
         if n == 0:
             return ids
         with self._lock:
             self._not_busy("World.spawn")
-            st = lib.ps_spawn_batch(
-                self._w, n, ffi.from_buffer("ps_vec3 *", p),
-                ffi.NULL if v is None else ffi.from_buffer("ps_vec3 *", v),
-                ffi.from_buffer("ps_real *", m), ffi.from_buffer("uint32_t *", g),
-                ffi.from_buffer("ps_id *", ids))
+            args = (self._w, n, ffi.from_buffer("ps_vec3 *", p),
+                    ffi.NULL if v is None else ffi.from_buffer("ps_vec3 *", v),
+                    ffi.from_buffer("ps_real *", m), ffi.from_buffer("uint32_t *", g))
+            if rad.any() or lib.ps_world_radii(self._w) != ffi.NULL:
+                # all or nothing with the radii (a refused spawn adds no radius column)
+                st = lib.ps_spawn_sized(*args, ffi.from_buffer("ps_real *", rad),
+                                        ffi.from_buffer("ps_id *", ids))
+            else:
+                st = lib.ps_spawn_batch(*args, ffi.from_buffer("ps_id *", ids))
             if st != lib.PS_OK:
                 self._raise(st)
         return ids
+
+    def set_radius(self, ids, radius):
+        """Sets the radius (m) of particles, all or nothing: scalar or one per id, 0 (a
+        point) or in [5e-16, 5e14]. Stale ids raise lp.StaleIdError, nothing changes."""
+        a, _ = _ids(ids)
+        rad = _radii(radius, a.size)
+        if a.size == 0:
+            return
+        with self._lock:
+            self._not_busy("World.set_radius")
+            st = lib.ps_set_radii(self._w, a.size, ffi.from_buffer("ps_id *", a),
+                                  ffi.from_buffer("ps_real *", rad))
+            if st != lib.PS_OK:
+                self._raise(st)
+
+    @property
+    def radius(self):
+        """Radius of each row (m), (n,) read-only view; all 0 (points) until a radius is
+        set (spawn(radius=) or set_radius)."""
+        with self._lock:
+            n = lib.ps_world_count(self._w)
+            ptr = lib.ps_world_radii(self._w)
+            if ptr == ffi.NULL or n == 0:
+                return np.zeros(n, dtype=REAL)
+            return self._view(ptr, n, REAL, (n,), False)
 
     def despawn(self, ids):
         """Removes particles, all or nothing (stale or repeated ids raise, nothing changes).

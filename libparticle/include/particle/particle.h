@@ -20,5 +20,6 @@
 #include "emitter.h"
 #include "fluid.h"
 #include "field.h"
+#include "contacts.h"
 
 #endif

@@ -64,6 +64,9 @@ static const ps_system_class *const classes[] = {
 #ifndef PS_NO_FLUID
     &ps_fluid_class,
 #endif
+#ifndef PS_NO_CONTACTS
+    &ps_contacts_class,
+#endif
     NULL};
 
 const ps_system_class *ps_find_system_class(const char *name) {

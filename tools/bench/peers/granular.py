@@ -7,9 +7,9 @@ item 3).
     python tools/bench/peers/granular.py --quick    # the scene and the libparticle side, no pymunk
     python tools/bench/peers/granular.py --json out.json
 
-libparticle's particle-particle contacts (lp.Contacts, issue 18) do not exist yet: the
-libparticle side is written against the names issue 18 plans (`libparticle_side`) and
-reports "not done" until `lp.Contacts` exists; the pymunk side and the harness run now.
+libparticle's side is soft-sphere DEM (lp.Contacts, issue 18; docs/contacts.md): a
+linear spring-dashpot with the stiffness chosen for impacts up to 1 m/s (overlap about
+1% of r), so each 1 ms step runs as many sub-steps as its stable dt needs.
 
 The scene: N circles of radius r = 1 cm, mass 1 g, released from rest on a jittered
 lattice (pitch 2.5 r, ceil(sqrt N) columns) into an open box whose floor and walls are
@@ -39,9 +39,11 @@ UNMATCHED = [
     "pymunk runs rigid bodies (rotation, rolling friction through torque) with an "
     "iterative impulse solver (10 iterations, pymunk's default), collision slop set to "
     "r/10 (its default, 0.1, is meant for pixel units); its broad phase is its default "
-    "bounding-box tree. What libparticle's contacts will solve (issue 18) decides "
-    "what can be matched on that side",
-    "libparticle side: not done, lp.Contacts does not exist yet (issue 18)",
+    "bounding-box tree",
+    "libparticle runs soft spheres (no rotation, viscous-capped Coulomb friction, no "
+    "tangential spring), each 1 ms step in sub-steps of at most max_stable_dt (the "
+    "contact stiffness is chosen for 1 m/s impacts); its box collider treats particles "
+    "as points, so its faces are set one radius inside pymunk's",
 ]
 
 
@@ -91,17 +93,17 @@ def run_pymunk(n, steps=STEPS):
 
 
 def libparticle_side(n, steps=STEPS):
-    """The same scene on libparticle. Written against issue 18's planned lp.Contacts
-    (radius, restitution, friction, dim); returns None while lp has no Contacts."""
+    """The same scene on libparticle (lp.Contacts, issue 18); None if lp has no Contacts."""
     Contacts = getattr(lp, "Contacts", None)
     if Contacts is None:
         return None
     pos, (x0, x1, y0) = scene(n)
     w = lp.World(integrator="symplectic_euler", capacity=n, guard=False)
-    w.spawn(np.c_[pos, np.zeros(n)], mass=MASS)
+    w.spawn(np.c_[pos, np.zeros(n)], mass=MASS, radius=R)
     w.add(lp.Gravity((0, -G, 0)))
     w.add(lp.Box((x0 + R, y0 + R, -1), (x1 - R, 1e3, 1), restitution=E, friction=MU))
-    w.add(Contacts(radius=R, restitution=E, friction=MU, dim=2))
+    c = w.add(Contacts(restitution=E, friction=MU, speed=1.0))
+    w.substeps = int(math.ceil(DT / c.max_stable_dt()))
     t0 = wall()
     w.run(steps, DT)
     secs = wall() - t0

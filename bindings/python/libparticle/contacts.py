@@ -1,0 +1,148 @@
+"""Particles with size: soft-sphere contact between them (granular DEM; the C
+"contacts" system, include/particle/contacts.h; docs/contacts.md has the model, the
+references and the validation).
+
+    import libparticle as lp
+    w = lp.World(integrator="verlet")
+    w.spawn([(-0.011, 0, 0), (0.011, 0, 0)], vel=[(0.5, 0, 0), (-0.5, 0, 0)],
+            radius=0.01)
+    c = w.add(lp.Contacts(restitution=0.8, friction=0.3))
+    w.run(2000, c.max_stable_dt(w) / 10)      # they bounce apart at 0.8 x the speed
+    c.pairs()                                 # (m, 2) ids of the pairs in contact
+
+Each pair of particles of the group whose spheres overlap (delta = r_i + r_j - d > 0)
+gets a linear spring-dashpot normal force k delta + c v_n (c from the restitution:
+the rebound speed is e times the impact speed) and a viscous-regularised Coulomb
+friction capped at mu times the normal force; pair forces are exact opposites.
+"""
+import numpy as np
+
+from ._core import ffi, lib
+from .systems import Param, System, nonneg, real
+
+__all__ = ["Contacts", "MODELS"]
+
+_ID = np.dtype(np.uint64)
+_MODELS = {"linear": 0}  # PS_CONTACTS_LINEAR
+#: contact models
+MODELS = tuple(_MODELS)
+
+
+def _restitution(x, name):
+    x = real(x, name)
+    if not 0 < x <= 1:
+        raise ValueError("%s must be in (0, 1], got %r" % (name, x))
+    return x
+
+
+def _stiffness(x, name):
+    """None (chosen: 0 in the def) or a finite stiffness > 0, N/m."""
+    if x is None:
+        return None
+    x = real(x, name)
+    if not x > 0:
+        raise ValueError("%s must be > 0 or None (chosen), got %r" % (name, x))
+    return x
+
+
+def _speed(x, name):
+    x = real(x, name)
+    if not x > 0:
+        raise ValueError("%s must be > 0, got %r" % (name, x))
+    return x
+
+
+def _model(x, name):
+    if not isinstance(x, str):
+        raise TypeError("%s must be one of %s, not %s" % (name, MODELS, type(x).__name__))
+    if x not in _MODELS:
+        raise ValueError("%s must be one of %s, got %r" % (name, MODELS, x))
+    return x
+
+
+class Contacts(System):
+    """Soft-sphere contact between the particles of its group (docs/contacts.md)::
+
+        f_n = k delta + c v_n - cohesion,   c = 2 zeta sqrt(k m*),
+        zeta = -ln e / sqrt(pi^2 + ln^2 e),  m* = m_i m_j / (m_i + m_j)
+        f_t = -min(2 sqrt(k m*) |v_t|, mu (k delta + c v_n)) v_t / |v_t|
+
+    restitution e in (0, 1]; friction mu >= 0; stiffness k (N/m) or None: chosen from
+    the particles so that an impact at relative speed `speed` (m/s) overlaps about 1%
+    of the smallest radius, k = m*_max speed^2 / (0.01 r_min)^2; cohesion: an attraction
+    (N) of every pair in contact; model: "linear" (the only one so far). Particles
+    need a radius (``World.spawn(..., radius=)``); radius 0 is a point that touches
+    nothing of radius 0. Every parameter is settable after creation."""
+
+    _cname = "contacts"
+    _def_type = "ps_contacts_def"
+    _def_default = "ps_contacts_def_default"
+    restitution = Param(_restitution, "coefficient of restitution e, in (0, 1]")
+    friction = Param(nonneg, "Coulomb friction coefficient mu, >= 0")
+    stiffness = Param(_stiffness, "normal stiffness k, N/m (None: chosen)",
+                      from_c=lambda k: None if k == 0 else k)
+    speed = Param(_speed, "largest expected impact speed for the chosen stiffness, m/s")
+    cohesion = Param(nonneg, "attraction of each pair in contact, N, >= 0")
+    model = Param(_model, '"linear"', from_c=lambda m: MODELS[m])
+
+    def __init__(self, restitution=0.5, friction=0.3, stiffness=None, cohesion=0.0,
+                 model="linear", speed=1.0, **kw):
+        super().__init__(**kw)
+        self._init_params(restitution=restitution, friction=friction, stiffness=stiffness,
+                          cohesion=cohesion, model=model, speed=speed)
+
+    def _make_def(self, params):
+        d = ffi.new("ps_contacts_def *")
+        d[0] = lib.ps_contacts_def_default()
+        d.restitution = params["restitution"]
+        d.friction = params["friction"]
+        d.stiffness = 0.0 if params["stiffness"] is None else params["stiffness"]
+        d.speed = params["speed"]
+        d.cohesion = params["cohesion"]
+        d.model = _MODELS[params["model"]]
+        return d
+
+    def _need(self, world):
+        if self._ptr is None:
+            raise ValueError("%r is not in a world: add it first" % (self,))
+        if world is not None and world is not self._world:
+            raise ValueError("%r belongs to another world" % (self,))
+        return self._world
+
+    def _real_out(self, world, fn, what):
+        w = self._need(world)
+        out = ffi.new("ps_real *")
+        with w._lock:
+            w._not_busy(what)
+            st = fn(self._ptr, out)
+            if st != lib.PS_OK:
+                w._raise(st)
+        return float(out[0])
+
+    def max_stable_dt(self, world=None):
+        """t_c / 10 (s): a tenth of the shortest undamped contact pi sqrt(m*_min / k)
+        with m*_min half the smallest unpinned mass, so every contact spans at least ten
+        steps; math.inf when no particle of the group has a radius."""
+        return self._real_out(world, lib.ps_contacts_max_dt, "Contacts.max_stable_dt")
+
+    def current_stiffness(self, world=None):
+        """The stiffness in use (N/m) for the world's current particles (the given one,
+        or the chosen one; 0 when no particle of the group has a radius)."""
+        return self._real_out(world, lib.ps_contacts_stiffness, "Contacts.current_stiffness")
+
+    def pairs(self):
+        """(m, 2) uint64 ids of the pairs in contact at the world's current state."""
+        w = self._need(None)
+        total = ffi.new("size_t *")
+        with w._lock:
+            w._not_busy("Contacts.pairs")
+            cap = 0
+            while True:
+                ids = np.zeros((max(cap, 1), 2), dtype=_ID)
+                st = lib.ps_contacts_pairs(self._ptr, cap, ffi.from_buffer("ps_id *", ids),
+                                           total)
+                if st != lib.PS_OK:
+                    w._raise(st)
+                if total[0] <= cap:
+                    return ids[:total[0]].copy()
+                cap = int(total[0])

@@ -1,0 +1,112 @@
+/* libparticle — particles with size and soft-sphere contact between them (granular
+ * DEM, docs/contacts.md).
+ *
+ * Radius: an optional per-particle radius, the plugin column "radius" (one ps_real per
+ * row, metres). A world has no such column until a radius is first set; without it, or
+ * with radius 0 (the value of every new particle), a particle is a point and nothing
+ * changes for it. Colliders do not use the radius yet (they treat every particle as a
+ * point).
+ *
+ * Contacts ("contacts", a PS_PHASE_FORCE system): every pair i, j of particles of the
+ * system's group whose spheres overlap, delta = r_i + r_j - d > 0 with d = |x_j - x_i|
+ * and r_i + r_j > 0, at the evaluation's state (a pure function of x and v: RK4's
+ * stages and adaptive GSL steps are fine) gets, with n = (x_j - x_i) / d,
+ * v = v_i - v_j, v_n = v . n (> 0: approaching), v_t = v - v_n n:
+ *   normal      f_n = k delta + c v_n - cohesion          (linear spring-dashpot:
+ *               Cundall & Strack 1979; Schaefer, Dippel & Wolf 1996, J. Phys. I 6, 5)
+ *               c = 2 zeta sqrt(k m*),  zeta = -ln e / sqrt(pi^2 + ln^2 e)
+ *               m* = m_i m_j / (m_i + m_j) (m_i if j is pinned), e = restitution;
+ *               f_n is not cut at 0 (the dashpot may pull at the end of a contact):
+ *               then the rebound speed is exactly e times the impact speed and the
+ *               contact lasts t_c = pi / sqrt(k / m* - (c / 2m*)^2) (Chung & Ooi 2011)
+ *   tangential  f_t = -min(gamma_t |v_t|, mu max(k delta + c v_n, 0)) v_t / |v_t|,
+ *               gamma_t = 2 sqrt(k m*), mu = friction: a viscous-regularised Coulomb
+ *               law (sliding friction capped at mu times the repulsive normal force;
+ *               no tangential spring, so no static friction at zero relative velocity)
+ *   force       F_i = weight (-f_n n + f_t),  F_j = -F_i  (exact opposites: momentum
+ *               is conserved pair by pair, to round-off)
+ * Pairs where both particles are pinned are skipped. Rotation is not modelled
+ * (particles are point masses with a size): v_t is the velocity of the centres.
+ *
+ * Stiffness: def.stiffness > 0 is k (N/m). 0 chooses it from the particles present at
+ * every force evaluation: k = m*_max speed^2 / (0.01 r_min)^2, with r_min the grid.s
+ * smallest positive radius in the group and m*_max the largest reduced mass of a pair
+ * (the largest mass if a particle of the group is pinned, else half of it), so that a
+ * head-on impact at relative speed `speed` overlaps at most about 1% of r_min. It
+ * changes only when masses, radii or the group's particles do.
+ *
+ * Bad parameters (restitution outside (0, 1], negative or non-finite friction,
+ * stiffness, cohesion; speed not finite and > 0) are refused and change nothing. The
+ * force reads other rows (not local). In the MCU build (every plugin) unless
+ * -DPS_NO_CONTACTS, but not in its goal configuration (it needs the neighbour grid).
+ * Save/restore: the parameters are the whole state; radii are a column and are saved
+ * with the world.
+ *
+ * Thread safety: as world.h says: everything here belongs to one world and runs on
+ * the thread that uses that world; no two calls on one world (or on its systems) may
+ * run at the same time. The *_def_default() functions may be called from any thread. */
+#ifndef PARTICLE_CONTACTS_H
+#define PARTICLE_CONTACTS_H
+
+#include "system.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- radius ------------------------------------------------------------------------- */
+
+/* Sets the radius of n particles (0, a point, or finite in [5e-16, 5e14]), all or
+ * nothing: stale ids and bad radii are refused with nothing changed. Adds the "radius"
+ * column on the first positive radius. */
+ps_status ps_set_radii(ps_world *w, size_t n, const ps_id *ids, const ps_real *radius);
+/* Spawns n particles as ps_spawn_batch does (world.h), each with radius[i] (0 or finite
+ * in [5e-16, 5e14]), all or nothing: a refused spawn leaves no radius column behind. */
+ps_status ps_spawn_sized(ps_world *w, size_t n, const ps_vec3 *pos, const ps_vec3 *vel,
+                         const ps_real *mass, const uint32_t *groups, const ps_real *radius,
+                         ps_id *out_ids);
+/* The radius column in row order, or NULL when no radius was ever set (all points). */
+const ps_real *ps_world_radii(ps_world *w);
+
+/* ---- contacts ------------------------------------------------------------------------ */
+
+#define PS_CONTACTS_LINEAR 0u /* linear spring-dashpot (the only model so far) */
+
+typedef struct ps_contacts_def {
+    ps_real restitution; /* e, in (0, 1]; default 0.5 */
+    ps_real friction;    /* mu, finite, >= 0; default 0.3 */
+    ps_real stiffness;   /* k, N/m, finite, >= 0; 0 (default): chosen (see above) */
+    ps_real speed;       /* m/s, finite, > 0: the largest expected impact speed for the
+                            chosen stiffness; default 1 */
+    ps_real cohesion;    /* N, finite, >= 0: attraction of each pair in contact; default 0 */
+    uint32_t model;      /* PS_CONTACTS_LINEAR (default) */
+} ps_contacts_def;
+
+ps_contacts_def ps_contacts_def_default(void);
+extern const ps_system_class ps_contacts_class; /* "contacts", PS_PHASE_FORCE */
+ps_status ps_add_contacts(ps_world *w, const ps_contacts_def *def, ps_system **out);
+
+/* Arena bytes contacts take in a world of this capacity (the state, the neighbour grid
+ * and the "radius" column): add them to def.arena_extra. */
+size_t ps_contacts_bytes(size_t capacity);
+
+/* The stiffness in use (N/m) for the world's current particles: def.stiffness, or the
+ * chosen one; 0 when the group has no particle with a positive radius. */
+ps_status ps_contacts_stiffness(ps_system *s, ps_real *out);
+
+/* The largest time step (s) for the current particles: t_c / 10, with
+ * t_c = pi sqrt(m*_min / k) the shortest undamped contact (m*_min half the smallest
+ * unpinned mass of the group), so that every contact spans at least ten steps (the
+ * stability limit of the explicit integrators, 2 sqrt(m* / k), is 6.4 times larger);
+ * +infinity when nothing can touch. */
+ps_status ps_contacts_max_dt(ps_system *s, ps_real *out);
+
+/* The pairs in contact at the world's current state: *total pairs; the first
+ * min(cap, total) are written as ids[2 p], ids[2 p + 1], in the grid's
+ * deterministic order. ids may be NULL when cap is 0. */
+ps_status ps_contacts_pairs(ps_system *s, size_t cap, ps_id *ids, size_t *total);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,356 @@
+/* Contacts: soft-sphere DEM (linear spring-dashpot normal force, viscous-regularised
+ * Coulomb friction) between particles with a radius, on the shared neighbour grid
+ * (src/spatial). The model is in particle/contacts.h; docs/contacts.md has the
+ * references and the validation.
+ *
+ * One force evaluation: a scan of the group's rows for the largest radius (the grid's
+ * cell is twice it, so every touching pair lies in neighbouring cells) and, for the
+ * chosen stiffness, the smallest radius and the largest mass; then each pair once, c
+ * over the grid's cell order and its neighbours j > c within r_c + r_max: the pair's
+ * force is added to c and subtracted from j (exact opposites). The order depends only
+ * on the particles, so results are bit-identical between runs and after a restore.
+ *
+ * Memory: create() takes the grid (positions and velocities in cell order) from the
+ * world; apply() allocates only when a heap world's capacity grew (the grid grows). */
+#ifndef PS_NO_CONTACTS
+#include "../spatial/grid.h"
+#include "particle/contacts.h"
+
+#ifdef PS_FLOAT
+#define CT_LOG logf
+#else
+#define CT_LOG log
+#endif
+#define CT_PI PS_R(3.14159265358979323846)
+#define CT_SNAPSHOT_VERSION 1u
+
+typedef struct contacts_state {
+    ps_grid *grid;
+} contacts_state;
+
+ps_contacts_def ps_contacts_def_default(void) {
+    ps_contacts_def d;
+    memset(&d, 0, sizeof d);
+    d.restitution = PS_R(0.5);
+    d.friction = PS_R(0.3);
+    d.stiffness = 0;
+    d.speed = 1;
+    d.cohesion = 0;
+    d.model = PS_CONTACTS_LINEAR;
+    return d;
+}
+
+static ps_status validate(const void *def, char *msg, size_t n) {
+    const ps_contacts_def *d = (const ps_contacts_def *)def;
+    if (!PS_ISFINITE(d->restitution) || !(d->restitution > 0) || !(d->restitution <= 1)) {
+        ps__format(msg, n, "restitution must be in (0, 1], got %g", PS_RV(d->restitution));
+        return PS_ERR_INVALID_ARG;
+    }
+    if (!PS_ISFINITE(d->friction) || !(d->friction >= 0)) {
+        ps__format(msg, n, "friction must be finite and >= 0, got %g", PS_RV(d->friction));
+        return PS_ERR_INVALID_ARG;
+    }
+    if (!PS_ISFINITE(d->stiffness) || !(d->stiffness >= 0)) {
+        ps__format(msg, n, "stiffness must be finite and >= 0 (0: chosen), got %g",
+                   PS_RV(d->stiffness));
+        return PS_ERR_INVALID_ARG;
+    }
+    if (!PS_ISFINITE(d->speed) || !(d->speed > 0)) {
+        ps__format(msg, n, "speed must be finite and > 0, got %g", PS_RV(d->speed));
+        return PS_ERR_INVALID_ARG;
+    }
+    if (!PS_ISFINITE(d->cohesion) || !(d->cohesion >= 0)) {
+        ps__format(msg, n, "cohesion must be finite and >= 0, got %g", PS_RV(d->cohesion));
+        return PS_ERR_INVALID_ARG;
+    }
+    if (d->model != PS_CONTACTS_LINEAR) {
+        ps__format(msg, n, "model must be PS_CONTACTS_LINEAR (0), got %u", (unsigned)d->model);
+        return PS_ERR_INVALID_ARG;
+    }
+    return PS_OK;
+}
+
+size_t ps_contacts_bytes(size_t capacity) {
+    const size_t cap = capacity ? capacity : 1;
+    const size_t g = ps_grid_bytes(cap, PS_GRID_VELOCITIES);
+    if (!g || cap > ((size_t)-1) / 2 / sizeof(ps_real)) return 0;
+    return ps__align_up(sizeof(contacts_state), 64) + g + ps__align_up(cap * sizeof(ps_real), 64) +
+           64;
+}
+
+static ps_status create(ps_system *s, ps_world *w) {
+    contacts_state *st = (contacts_state *)ps__alloc(w, sizeof(contacts_state));
+    if (!st)
+        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
+                        "contacts: no memory for its state");
+    memset(st, 0, sizeof *st);
+    ps_status r = ps_grid_create(w, 0, PS_GRID_VELOCITIES, &st->grid);
+    if (r != PS_OK) {
+        ps__free(w, st, sizeof(contacts_state));
+        return r;
+    }
+    ps_system_set_state(s, st);
+    return PS_OK;
+}
+
+static void destroy(ps_system *s, ps_world *w) {
+    contacts_state *st = (contacts_state *)ps_system_state(s);
+    if (!st) return;
+    if (st->grid) st->grid->w = w; /* the world's struct may have moved (snapshot load) */
+    ps_grid_destroy(st->grid);
+    ps__free(w, st, sizeof(contacts_state));
+    ps_system_set_state(s, NULL);
+}
+
+/* What one evaluation needs from a scan of the group's rows. */
+typedef struct scan {
+    ps_real r_max, r_min; /* largest radius; smallest positive one */
+    ps_real m_max, m_min; /* over the unpinned rows with a positive radius */
+    int pinned;           /* a row with a positive radius is pinned */
+} scan;
+
+static void scan_rows(const ps_eval *e, const ps_real *rad, scan *o) {
+    o->r_max = 0;
+    o->r_min = 0;
+    o->m_max = 0;
+    o->m_min = 0;
+    o->pinned = 0;
+    if (!rad) return;
+    for (size_t i = 0; i < e->n; i++) {
+        if (!(e->groups[i] & e->group)) continue;
+        const ps_real r = rad[e->row0 + i];
+        if (!(r > 0)) continue;
+        if (r > o->r_max) o->r_max = r;
+        if (o->r_min == 0 || r < o->r_min) o->r_min = r;
+        if (e->inv_mass[i] == 0) {
+            o->pinned = 1;
+            continue;
+        }
+        const ps_real m = e->mass[i];
+        if (m > o->m_max) o->m_max = m;
+        if (o->m_min == 0 || m < o->m_min) o->m_min = m;
+    }
+}
+
+static ps_real stiffness_of(const ps_contacts_def *d, const scan *sc) {
+    if (d->stiffness > 0) return d->stiffness;
+    if (!(sc->r_min > 0) || !(sc->m_max > 0)) return 0;
+    const ps_real mstar = sc->pinned ? sc->m_max : PS_R(0.5) * sc->m_max;
+    const ps_real delta = PS_R(0.01) * sc->r_min;
+    return mstar * (d->speed / delta) * d->speed / delta;
+}
+
+/* zeta from the restitution e in (0, 1] */
+static ps_real zeta_of(ps_real e) {
+    if (e >= 1) return 0;
+    const ps_real l = CT_LOG(e);
+    return -l / PS_SQRT(CT_PI * CT_PI + l * l);
+}
+
+static void world_eval(ps_system *s, ps_eval *e) {
+    ps_world *w = ps_system_world(s);
+    memset(e, 0, sizeof *e);
+    e->world = w;
+    e->t = w->time;
+    e->row0 = 0;
+    e->n = w->count;
+    e->x = W_X(w);
+    e->v = W_V(w);
+    e->f = NULL;
+    e->mass = W_M(w);
+    e->inv_mass = W_IM(w);
+    e->groups = W_GROUPS(w);
+    e->weight = ps_system_weight(s);
+    e->group = ps_system_group(s);
+    e->full = 1;
+}
+
+/* Every pair in contact, once. With f: adds the forces (weight wt) into f (row order).
+ * With ids: records the pairs (at most cap) and counts them into *total. */
+static ps_status pairs_pass(ps_system *s, const ps_eval *e, ps_vec3 *f, size_t cap, ps_id *ids,
+                            size_t *total) {
+    const ps_contacts_def *d = (const ps_contacts_def *)ps_system_params(s);
+    contacts_state *st = (contacts_state *)ps_system_state(s);
+    ps_world *w = e->world;
+    const ps_real *rad = ps_world_radii(w);
+    scan sc;
+    scan_rows(e, rad, &sc);
+    if (total) *total = 0;
+    if (!(sc.r_max > 0)) return PS_OK; /* no particle has a size: nothing touches */
+    const ps_grid *g;
+    ps_status r = ps_grid_for_eval(st->grid, e, 2 * sc.r_max, &g);
+    if (r != PS_OK) return r;
+    const ps_real k = stiffness_of(d, &sc);
+    const ps_real two_zeta = 2 * zeta_of(d->restitution), mu = d->friction;
+    const ps_real coh = d->cohesion, wt = e->weight;
+    const ps_vec3 *X = g->x, *V = g->v;
+    const uint32_t *row = g->row;
+    const ps_real *im = e->inv_mass;
+    size_t found = 0;
+    for (uint32_t c = 0; c < (uint32_t)g->n; c++) {
+        const uint32_t rc = row[c];
+        const ps_real ra = rad[rc];
+        const ps_vec3 p = X[c];
+        ps__grid_it it;
+        uint32_t a, b;
+        ps__grid_begin(&it, g, &p, ra + sc.r_max);
+        while (ps__grid_next(&it, &a, &b))
+            for (uint32_t j = a < c + 1 ? c + 1 : a; j < b; j++) {
+                const uint32_t rj = row[j];
+                const ps_real sum = ra + rad[rj];
+                if (!(sum > 0)) continue;
+                const ps_real dx = X[j].x - p.x, dy = X[j].y - p.y, dz = X[j].z - p.z;
+                const ps_real d2 = dx * dx + dy * dy + dz * dz;
+                if (!(d2 < sum * sum) || !(d2 > 0)) continue; /* apart, or coincident */
+                const ps_real imsum = im[rc] + im[rj];
+                if (!(imsum > 0)) continue; /* both pinned */
+                if (ids) {
+                    if (found < cap) {
+                        ids[2 * found] = g->id[c];
+                        ids[2 * found + 1] = g->id[j];
+                    }
+                    found++;
+                }
+                if (!f) continue;
+                const ps_real dist = PS_SQRT(d2), inv = 1 / dist;
+                const ps_real nx = dx * inv, ny = dy * inv, nz = dz * inv;
+                const ps_real ux = V[c].x - V[j].x, uy = V[c].y - V[j].y, uz = V[c].z - V[j].z;
+                const ps_real vn = ux * nx + uy * ny + uz * nz;
+                const ps_real mstar = 1 / imsum, km = PS_SQRT(k * mstar);
+                const ps_real rep = k * (sum - dist) + two_zeta * km * vn;
+                const ps_real fn = rep - coh;
+                ps_real fx = -fn * nx, fy = -fn * ny, fz = -fn * nz;
+                if (mu > 0 && rep > 0) {
+                    const ps_real tx = ux - vn * nx, ty = uy - vn * ny, tz = uz - vn * nz;
+                    const ps_real vt = PS_SQRT(tx * tx + ty * ty + tz * tz);
+                    if (vt > 0) {
+                        ps_real ft = 2 * km * vt;
+                        const ps_real cap_t = mu * rep;
+                        if (ft > cap_t) ft = cap_t;
+                        const ps_real q = ft / vt;
+                        fx -= q * tx;
+                        fy -= q * ty;
+                        fz -= q * tz;
+                    }
+                }
+                fx *= wt;
+                fy *= wt;
+                fz *= wt;
+                f[rc].x += fx;
+                f[rc].y += fy;
+                f[rc].z += fz;
+                f[rj].x -= fx;
+                f[rj].y -= fy;
+                f[rj].z -= fz;
+            }
+    }
+    if (total) *total = found;
+    return PS_OK;
+}
+
+static ps_status apply(ps_system *s, const ps_eval *e) {
+    /* a non-local system sees every row (e->row0 == 0, e->full) */
+    return pairs_pass(s, e, e->f, 0, NULL, NULL);
+}
+
+static ps_status check_contacts(ps_system *s) {
+    if (!s) return PS_ERR_INVALID_ARG;
+    if (ps_system_class_of(s) != &ps_contacts_class)
+        return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a contacts system");
+    return PS_OK;
+}
+
+/* The scan and stiffness of the world's current state, for the helpers below. */
+static ps_status current(ps_system *s, const ps_real *out, const char *what, scan *sc,
+                         ps_real *k) {
+    ps_status r = check_contacts(s);
+    if (r != PS_OK) return r;
+    ps_world *w = ps_system_world(s);
+    (void)what; /* only in the message (PS_NO_ERROR_TEXT builds have none) */
+    if (!out) return ps__fail(w, PS_ERR_INVALID_ARG, "contacts: %s output is NULL", what);
+    ps_eval e;
+    world_eval(s, &e);
+    scan_rows(&e, ps_world_radii(w), sc);
+    *k = sc->r_max > 0 ? stiffness_of((const ps_contacts_def *)ps_system_params(s), sc) : 0;
+    return PS_OK;
+}
+
+ps_status ps_contacts_stiffness(ps_system *s, ps_real *out) {
+    scan sc;
+    ps_real k;
+    ps_status r = current(s, out, "stiffness", &sc, &k);
+    if (r == PS_OK) *out = k;
+    return r;
+}
+
+ps_status ps_contacts_max_dt(ps_system *s, ps_real *out) {
+    scan sc;
+    ps_real k;
+    ps_status r = current(s, out, "max_dt", &sc, &k);
+    if (r != PS_OK) return r;
+    if (!(k > 0) || !(sc.m_min > 0)) {
+        *out = (ps_real)INFINITY;
+        return PS_OK;
+    }
+    const ps_real dt = PS_R(0.1) * CT_PI * PS_SQRT(PS_R(0.5) * sc.m_min / k);
+    if (!PS_ISFINITE(dt) || !(dt > 0))
+        return ps__fail(ps_system_world(s), PS_ERR_NONFINITE, "contacts: no usable time step "
+                        "(%g)", PS_RV(dt));
+    *out = dt;
+    return PS_OK;
+}
+
+ps_status ps_contacts_pairs(ps_system *s, size_t cap, ps_id *ids, size_t *total) {
+    ps_status r = check_contacts(s);
+    if (r != PS_OK) return r;
+    ps_world *w = ps_system_world(s);
+    if (!total || (cap && !ids))
+        return ps__fail(w, PS_ERR_INVALID_ARG, "contacts: pairs needs total (and ids when cap > 0)");
+    ps_eval e;
+    world_eval(s, &e);
+    w->eval_id++; /* a state of its own: never share a grid with the last evaluation */
+    ps_id dummy[2];
+    return pairs_pass(s, &e, NULL, cap, ids ? ids : dummy, total);
+}
+
+/* The parameters are the whole state (the grid is rebuilt at every evaluation). */
+#ifndef PS_NO_SNAPSHOT
+static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
+    (void)s;
+    (void)w;
+    ps_write_u32(out, CT_SNAPSHOT_VERSION);
+    return PS_OK;
+}
+
+static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
+    (void)s;
+    if (ps_read_u32(in) != CT_SNAPSHOT_VERSION || in->error) {
+        in->error = 1;
+        return ps__fail(w, PS_ERR_CORRUPT, "contacts: unknown saved-state version");
+    }
+    return PS_OK;
+}
+#endif /* PS_NO_SNAPSHOT */
+
+const ps_system_class ps_contacts_class = {
+    .name = "contacts",
+    .phase = PS_PHASE_FORCE,
+    .flags = 0,
+    .params_size = sizeof(ps_contacts_def),
+    .validate = validate,
+    .create = create,
+    .destroy = destroy,
+    .apply = apply,
+#ifndef PS_NO_SNAPSHOT
+    .save = save,
+    .load = load,
+#endif
+};
+
+ps_status ps_add_contacts(ps_world *w, const ps_contacts_def *def, ps_system **out) {
+    return ps_world_add_system(w, &ps_contacts_class, def, out);
+}
+
+#else
+typedef int ps__contacts_compiled_out; /* ISO C: a translation unit is not empty */
+#endif

@@ -1,0 +1,338 @@
+/* Contacts (soft-sphere DEM) and the radius column: normal impacts against the linear
+ * spring-dashpot's closed form, energy, momentum, the chosen stiffness, pairs, bad input
+ * and snapshots.
+ *
+ * References (VALIDATION.md; Chung & Ooi 2011, Granular Matter 13, 643, tests 1-2;
+ * Schaefer, Dippel & Wolf 1996, J. Phys. I 6, 5): for the linear model with
+ * c = 2 zeta sqrt(k m*), zeta = -ln e / sqrt(pi^2 + ln^2 e), a head-on impact rebounds
+ * with e times the impact speed and lasts t_c = pi / sqrt(k / m* - (c / 2m*)^2), both
+ * independent of the impact speed. The impacts here run at dt = t_c / 2000 so that the
+ * detection of the contact's start and end (one step) costs < 0.1%: the tolerances are
+ * the issue's (1% for e, 2% for t_c, 0.1% for the energy at e = 1). */
+#include "check.h"
+#include <math.h>
+
+#ifdef PS_FLOAT
+#define MOM_TOL 1e-4
+#else
+#define MOM_TOL 1e-11
+#endif
+#define PI 3.14159265358979323846
+
+static ps_world *make_world(size_t cap, const char *integ) {
+    ps_world_def d = ps_world_def_default();
+    d.capacity = cap;
+    d.integrator = integ;
+    d.arena_extra = ps_contacts_bytes(cap);
+    return test_world(&d);
+}
+
+static ps_system *add_contacts(ps_world *w, double e, double mu, double k) {
+    ps_contacts_def c = ps_contacts_def_default();
+    c.restitution = (ps_real)e;
+    c.friction = (ps_real)mu;
+    c.stiffness = (ps_real)k;
+    ps_system *s = NULL;
+    CHECK_OK(ps_add_contacts(w, &c, &s));
+    return s;
+}
+
+static double zeta_of(double e) {
+    double l = log(e);
+    return -l / sqrt(PI * PI + l * l);
+}
+
+/* One head-on impact along x: particle a (radius ra, mass 1, speed +v0) on b (radius rb;
+ * mass 1 moving at -v0, or pinned). Returns the rebound/impact relative speed ratio,
+ * the contact duration and the kinetic energy ratio. */
+static void impact(double e, int pinned_b, double *ratio, double *tc, double *eratio) {
+    const double ra = 0.01, rb = pinned_b ? 1.0 : 0.01, k = 1e5, v0 = 0.5;
+    ps_world *w = make_world(4, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    ps_vec3 xa = v3(-ra - 0.001, 0, 0), xb = v3(rb + 0.001, 0, 0);
+    ps_vec3 va = v3(v0, 0, 0), vb = v3(pinned_b ? 0 : -v0, 0, 0);
+    ps_id ia, ib;
+    CHECK_OK(ps_spawn(w, &xa, &va, 1, &ia));
+    CHECK_OK(ps_spawn(w, &xb, &vb, 1, &ib));
+    if (pinned_b) CHECK_OK(ps_set_pinned(w, ib, 1));
+    ps_id ids[2] = {ia, ib};
+    ps_real rr[2] = {(ps_real)ra, (ps_real)rb};
+    CHECK_OK(ps_set_radii(w, 2, ids, rr));
+    ps_system *s = add_contacts(w, e, 0, k);
+    const double mstar = pinned_b ? 1.0 : 0.5;
+    const double wn = sqrt(k / mstar), z = zeta_of(e);
+    const double tref = PI / (wn * sqrt(1 - z * z));
+    const double dt = tref / 2000;
+    const double u0 = pinned_b ? v0 : 2 * v0, ke0 = pinned_b ? 0.5 * v0 * v0 : v0 * v0;
+    int in_contact = 0, steps_in = 0, done = 0;
+    for (int i = 0; i < 20000 && !done; i++) {
+        CHECK_OK(ps_world_step(w, (ps_real)dt, 1));
+        size_t total = 0;
+        CHECK_OK(ps_contacts_pairs(s, 0, NULL, &total));
+        if (total) {
+            in_contact = 1;
+            steps_in++;
+        } else if (in_contact) {
+            done = 1;
+        }
+    }
+    CHECK(done, "the contact began and ended");
+    const ps_vec3 *v = ps_world_velocities(w);
+    size_t r0, r1;
+    CHECK_OK(ps_row(w, ia, &r0));
+    CHECK_OK(ps_row(w, ib, &r1));
+    const double u1 = (double)v[r1].x - (double)v[r0].x;
+    *ratio = u1 / u0;
+    *tc = steps_in * dt / tref; /* relative to the reference */
+    const double ke1 = 0.5 * ((double)v[r0].x * v[r0].x + (pinned_b ? 0 : (double)v[r1].x * v[r1].x));
+    *eratio = ke1 / ke0;
+    test_world_free(w);
+}
+
+TEST(contacts_two_spheres_restitution_and_duration) {
+    const double es[] = {0.2, 0.4, 0.6, 0.8, 1.0};
+    for (int pb = 0; pb < 2; pb++)
+        for (size_t i = 0; i < sizeof es / sizeof es[0]; i++) {
+            double ratio = 0, tc = 0, er = 0;
+            impact(es[i], pb, &ratio, &tc, &er);
+            CHECK_REL(ratio, es[i], 0.01, "%s: rebound/impact = e = %g (got %g)",
+                      pb ? "sphere on a pinned sphere" : "two equal spheres", es[i], ratio);
+            CHECK_REL(tc, 1.0, 0.02, "%s, e %g: contact duration / t_c = 1 (got %g)",
+                      pb ? "pinned" : "equal", es[i], tc);
+            if (es[i] == 1.0)
+                CHECK_REL(er, 1.0, 0.001, "%s: e = 1 conserves the kinetic energy (got %g)",
+                          pb ? "pinned" : "equal", er);
+        }
+}
+
+/* The chosen stiffness: an undamped head-on impact at relative speed `speed` overlaps
+ * 1% of the radius (energy balance m* u^2 / 2 = k delta^2 / 2). */
+TEST(contacts_chosen_stiffness_overlap) {
+    ps_world *w = make_world(4, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    const double r = 0.02, u = 2.0; /* speed: relative speed of the impact */
+    ps_vec3 xa = v3(-r - 0.001, 0, 0), xb = v3(r + 0.001, 0, 0);
+    ps_vec3 va = v3(u / 2, 0, 0), vb = v3(-u / 2, 0, 0);
+    ps_id ids[2];
+    CHECK_OK(ps_spawn(w, &xa, &va, 2, &ids[0]));
+    CHECK_OK(ps_spawn(w, &xb, &vb, 2, &ids[1]));
+    ps_real rr[2] = {(ps_real)r, (ps_real)r};
+    CHECK_OK(ps_set_radii(w, 2, ids, rr));
+    ps_contacts_def c = ps_contacts_def_default();
+    c.restitution = 1;
+    c.friction = 0;
+    c.speed = (ps_real)u;
+    ps_system *s = NULL;
+    CHECK_OK(ps_add_contacts(w, &c, &s));
+    ps_real k = 0, dt = 0;
+    CHECK_OK(ps_contacts_stiffness(s, &k));
+    CHECK_REL(k, 1.0 * u * u / (0.01 * r * 0.01 * r), 1e-5, "k = m* u^2 / (0.01 r)^2");
+    CHECK_OK(ps_contacts_max_dt(s, &dt));
+    CHECK_REL(dt, 0.1 * PI * sqrt(1.0 / k), 1e-5, "max_dt = t_c / 10 with m* = m/2");
+    double maxov = 0;
+    for (int i = 0; i < 4000; i++) {
+        CHECK_OK(ps_world_step(w, dt / 20, 1));
+        const ps_vec3 *x = ps_world_positions(w);
+        double ov = 2 * r - ((double)x[1].x - (double)x[0].x);
+        if (ov > maxov) maxov = ov;
+    }
+    CHECK_REL(maxov, 0.01 * r, 0.01, "largest overlap = 1%% of r (got %g)", maxov);
+    test_world_free(w);
+}
+
+static uint64_t rng_s = 88172645463325252ull;
+static double urand(void) {
+    uint64_t z = (rng_s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return (double)((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+/* A closed cloud of colliding particles of unequal mass and radius, no gravity, no
+ * walls: the pair forces are exact opposites, so the total momentum stays what it was
+ * to round-off (MOM_TOL of the sum of |m v|) while many contacts happen. */
+TEST(contacts_momentum_conserved) {
+    const size_t n = TEST_N(400, 64);
+    ps_world *w = make_world(n, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    static ps_id ids[400];
+    static ps_real rr[400];
+    const double side = 0.2 * cbrt((double)n);
+    for (size_t i = 0; i < n; i++) {
+        ps_vec3 x = v3(side * urand(), side * urand(), side * urand());
+        ps_vec3 v = v3(urand() - 0.5, urand() - 0.5, urand() - 0.5);
+        CHECK_OK(ps_spawn(w, &x, &v, (ps_real)(0.5 + urand()), &ids[i]));
+        rr[i] = (ps_real)(0.05 + 0.05 * urand());
+    }
+    CHECK_OK(ps_set_radii(w, n, ids, rr));
+    ps_system *s = add_contacts(w, 0.7, 0.4, 0);
+    ps_real dt = 0;
+    CHECK_OK(ps_contacts_max_dt(s, &dt));
+    double p0[3] = {0, 0, 0}, scale = 0;
+    const ps_real *m = ps_world_masses(w);
+    const ps_vec3 *v = ps_world_velocities(w);
+    for (size_t i = 0; i < n; i++) {
+        p0[0] += (double)m[i] * v[i].x;
+        p0[1] += (double)m[i] * v[i].y;
+        p0[2] += (double)m[i] * v[i].z;
+        scale += (double)m[i] * (fabs((double)v[i].x) + fabs((double)v[i].y) + fabs((double)v[i].z));
+    }
+    size_t touched = 0;
+    for (int i = 0; i < 200; i++) {
+        CHECK_OK(ps_world_step(w, dt, 1));
+        size_t total = 0;
+        CHECK_OK(ps_contacts_pairs(s, 0, NULL, &total));
+        touched += total;
+    }
+    CHECK(touched > n, "contacts happened (%zu pair-steps)", touched);
+    double p1[3] = {0, 0, 0};
+    v = ps_world_velocities(w);
+    m = ps_world_masses(w);
+    for (size_t i = 0; i < n; i++) {
+        p1[0] += (double)m[i] * v[i].x;
+        p1[1] += (double)m[i] * v[i].y;
+        p1[2] += (double)m[i] * v[i].z;
+    }
+    for (int a = 0; a < 3; a++)
+        CHECK(fabs(p1[a] - p0[a]) <= MOM_TOL * scale, "momentum axis %d: %g -> %g", a, p0[a], p1[a]);
+    test_world_free(w);
+}
+
+/* pairs(): exactly the overlapping pairs (a brute-force count), none for points. */
+TEST(contacts_pairs_match_brute_force) {
+    const size_t n = 100;
+    ps_world *w = make_world(n, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    ps_id ids[100];
+    ps_real rr[100];
+    for (size_t i = 0; i < n; i++) {
+        ps_vec3 x = v3(urand(), urand(), urand());
+        CHECK_OK(ps_spawn(w, &x, NULL, 1, &ids[i]));
+        rr[i] = (ps_real)(i % 5 == 0 ? 0 : 0.05 + 0.1 * urand()); /* some points */
+    }
+    ps_system *s = add_contacts(w, 0.5, 0.3, 1e3);
+    size_t total = 7;
+    CHECK_OK(ps_contacts_pairs(s, 0, NULL, &total));
+    CHECK(total == 0, "no radius set: no contacts");
+    CHECK(ps_world_radii(w) == NULL, "no radius column yet");
+    CHECK_OK(ps_set_radii(w, n, ids, rr));
+    const ps_vec3 *x = ps_world_positions(w);
+    const ps_real *rad = ps_world_radii(w);
+    size_t want = 0;
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = i + 1; j < n; j++) {
+            ps_real dx = x[j].x - x[i].x, dy = x[j].y - x[i].y, dz = x[j].z - x[i].z;
+            ps_real sum = rad[i] + rad[j];
+            if (sum > 0 && dx * dx + dy * dy + dz * dz < sum * sum) want++;
+        }
+    CHECK(want > 10, "the scene has contacts (%zu)", want);
+    ps_id got[2 * 400];
+    CHECK_OK(ps_contacts_pairs(s, 400, got, &total));
+    CHECK(total == want, "pairs: %zu, brute force: %zu", total, want);
+    test_world_free(w);
+}
+
+TEST(contacts_bad_input) {
+    ps_world *w = make_world(8, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    ps_vec3 x = v3(0, 0, 0);
+    ps_id id;
+    CHECK_OK(ps_spawn(w, &x, NULL, 1, &id));
+    const double bad[][5] = {
+        /* restitution, friction, stiffness, speed, cohesion */
+        {0, 0.3, 0, 1, 0},   {1.5, 0.3, 0, 1, 0},  {NAN, 0.3, 0, 1, 0}, {0.5, -1, 0, 1, 0},
+        {0.5, INFINITY, 0, 1, 0}, {0.5, 0.3, -1, 1, 0}, {0.5, 0.3, NAN, 1, 0},
+        {0.5, 0.3, 0, 0, 0}, {0.5, 0.3, 0, INFINITY, 0}, {0.5, 0.3, 0, 1, -1},
+    };
+    for (size_t c = 0; c < sizeof bad / sizeof bad[0]; c++) {
+        ps_contacts_def d = ps_contacts_def_default();
+        d.restitution = (ps_real)bad[c][0];
+        d.friction = (ps_real)bad[c][1];
+        d.stiffness = (ps_real)bad[c][2];
+        d.speed = (ps_real)bad[c][3];
+        d.cohesion = (ps_real)bad[c][4];
+        ps_system *s = NULL;
+        CHECK_STATUS(ps_add_contacts(w, &d, &s), PS_ERR_INVALID_ARG);
+        CHECK(ps_world_system_count(w) == 0, "case %zu: nothing added", c);
+    }
+    ps_contacts_def d = ps_contacts_def_default();
+    d.model = 7;
+    CHECK_STATUS(ps_add_contacts(w, &d, NULL), PS_ERR_INVALID_ARG);
+    /* spawning with radii: all or nothing (a refused spawn adds no radius column) */
+    ps_vec3 xs[3] = {v3(1, 0, 0), v3(2, 0, 0), v3(NAN, 0, 0)};
+    ps_real rs[3] = {0.25, 0, 0.5}, rbad[3] = {0.25, 0, INFINITY};
+    ps_id sid[3];
+    CHECK_STATUS(ps_spawn_sized(w, 3, xs, NULL, NULL, NULL, rs, sid), PS_ERR_INVALID_ARG);
+    CHECK_STATUS(ps_spawn_sized(w, 2, xs, NULL, NULL, NULL, rbad + 1, sid), PS_ERR_INVALID_ARG);
+    CHECK(ps_world_count(w) == 1 && ps_world_radii(w) == NULL, "refused spawns: nothing changed");
+    CHECK_OK(ps_spawn_sized(w, 2, xs, NULL, NULL, NULL, rs, sid));
+    CHECK(ps_world_count(w) == 3 && ps_world_radii(w) != NULL, "spawned with radii");
+    if (ps_world_radii(w))
+        CHECK(ps_world_radii(w)[0] == 0 && ps_world_radii(w)[1] == rs[0] &&
+              ps_world_radii(w)[2] == rs[1], "each new row has its radius, the old row 0");
+    CHECK_OK(ps_despawn_batch(w, 2, sid));
+    /* radii: all or nothing */
+    ps_id two[2] = {id, id + 12345};
+    ps_real r2[2] = {1, 1};
+    CHECK_STATUS(ps_set_radii(w, 2, two, r2), PS_ERR_STALE_ID);
+    CHECK(ps_world_radii(w) != NULL && ps_world_radii(w)[0] == 0, "a refused call changes no radius");
+    ps_real one = 0.5, neg = -1, nan = (ps_real)NAN;
+    CHECK_OK(ps_set_radii(w, 1, &id, &one));
+    CHECK_STATUS(ps_set_radii(w, 1, &id, &neg), PS_ERR_INVALID_ARG);
+    CHECK_STATUS(ps_set_radii(w, 1, &id, &nan), PS_ERR_INVALID_ARG);
+    CHECK(ps_world_radii(w)[0] == one, "a refused radius changes nothing");
+    CHECK_STATUS(ps_set_radii(NULL, 1, &id, &one), PS_ERR_INVALID_ARG);
+    CHECK_STATUS(ps_contacts_pairs(NULL, 0, NULL, NULL), PS_ERR_INVALID_ARG);
+    test_world_free(w);
+}
+
+#ifndef PS_NO_SNAPSHOT
+/* Save mid-run, restore into a fresh world, continue: bit-identical to the uninterrupted
+ * run (the radius column is saved with the world; the parameters are the state). */
+TEST(contacts_snapshot_continues_bit_identical) {
+    ps_world *a = make_world(64, "verlet"), *b = make_world(64, "verlet");
+    CHECK(a && b, "worlds");
+    if (!a || !b) return;
+    ps_id ids[64];
+    ps_real rr[64];
+    for (size_t i = 0; i < 64; i++) {
+        ps_vec3 x = v3(urand(), urand(), urand()), v = v3(urand() - 0.5, urand() - 0.5, 0);
+        CHECK_OK(ps_spawn(a, &x, &v, 1, &ids[i]));
+        rr[i] = (ps_real)(0.05 + 0.05 * urand());
+    }
+    CHECK_OK(ps_set_radii(a, 64, ids, rr));
+    ps_system *s = add_contacts(a, 0.6, 0.3, 0);
+    (void)s;
+    for (int i = 0; i < 50; i++) CHECK_OK(ps_world_step(a, (ps_real)1e-3, 2));
+    static unsigned char buf[1 << 16];
+    size_t len = 0;
+    CHECK_OK(ps_world_save(a, buf, sizeof buf, &len));
+    CHECK_OK(ps_world_load(b, buf, len));
+    for (int i = 0; i < 50; i++) {
+        CHECK_OK(ps_world_step(a, (ps_real)1e-3, 2));
+        CHECK_OK(ps_world_step(b, (ps_real)1e-3, 2));
+    }
+    CHECK(ps_world_state_hash(a) == ps_world_state_hash(b), "restored run is bit-identical");
+    test_world_free(b);
+    test_world_free(a);
+}
+#endif
+
+int main(void) {
+    RUN(contacts_two_spheres_restitution_and_duration);
+    RUN(contacts_chosen_stiffness_overlap);
+    RUN(contacts_momentum_conserved);
+    RUN(contacts_pairs_match_brute_force);
+    RUN(contacts_bad_input);
+#ifndef PS_NO_SNAPSHOT
+    RUN(contacts_snapshot_continues_bit_identical);
+#else
+    SKIP(contacts_snapshot_continues_bit_identical, "compiled out (PS_NO_SNAPSHOT)");
+#endif
+    END();
+}

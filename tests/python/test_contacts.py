@@ -1,0 +1,115 @@
+"""Particles with size and soft-sphere contacts from Python: the radius column, the
+lp.Contacts parameters, a head-on impact against the linear model's restitution
+(Chung & Ooi 2011, test 2: rebound / impact speed = e, within the issue's 1%), pairs,
+snapshots and bad input (refused, nothing changed)."""
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+import libparticle as lp
+
+
+def _pair(w, e=0.8, speed=0.5, r=0.01):
+    ids = w.spawn([(-r - 1e-3, 0, 0), (r + 1e-3, 0, 0)],
+                  vel=[(speed, 0, 0), (-speed, 0, 0)], radius=r)
+    c = w.add(lp.Contacts(restitution=e, friction=0.0, stiffness=1e5))
+    return ids, c
+
+
+def test_radius_column_defaults_to_points():
+    w = lp.World()
+    w.spawn((0, 0, 0))
+    assert w.radius.tolist() == [0.0]
+    ids = w.spawn([(1, 0, 0), (2, 0, 0)], radius=[0.1, 0.2])
+    assert w.radius.tolist() == pytest.approx([0.0, 0.1, 0.2])
+    w.set_radius(ids[0], 0.3)
+    assert w.radius[1] == pytest.approx(0.3)
+    with pytest.raises(ValueError):
+        w.radius[0] = 1.0  # read-only view
+
+
+@pytest.mark.parametrize("e", [0.2, 0.5, 1.0])
+def test_head_on_impact_restitution(e):
+    w = lp.World(integrator="verlet")
+    ids, c = _pair(w, e)
+    assert c.current_stiffness() == 1e5
+    # t_c = pi / sqrt(k / m* - (c / 2 m*)^2); dt = t_c / 2000 keeps detection < 0.1%
+    zeta = -math.log(e) / math.sqrt(math.pi ** 2 + math.log(e) ** 2)
+    tc = math.pi / (math.sqrt(1e5 / 0.5) * math.sqrt(1 - zeta ** 2))
+    touched = False
+    for _ in range(6000):
+        w.step(tc / 2000)
+        n = len(c.pairs())
+        touched |= n > 0
+        if touched and n == 0:
+            break
+    assert touched
+    v = w.vel[w.rows(ids)]
+    assert (v[1, 0] - v[0, 0]) / 1.0 == pytest.approx(e, rel=0.01)
+
+
+def test_pairs_and_max_dt():
+    w = lp.World()
+    c = w.add(lp.Contacts())
+    assert c.max_stable_dt() == math.inf  # nothing has a size
+    ids = w.spawn([(0, 0, 0), (0.15, 0, 0), (1, 0, 0)], radius=0.1, mass=2.0)
+    p = c.pairs()
+    assert p.shape == (1, 2) and sorted(p[0].tolist()) == sorted(ids[:2].tolist())
+    k = c.current_stiffness()
+    assert k == pytest.approx(1.0 * 1.0 ** 2 / (0.01 * 0.1) ** 2)  # m* = m/2, speed 1
+    assert c.max_stable_dt() == pytest.approx(0.1 * math.pi * math.sqrt(1.0 / k))
+
+
+def test_bad_input_changes_nothing():
+    w = lp.World()
+    for kw in ({"restitution": 0}, {"restitution": 1.5}, {"friction": -1},
+               {"stiffness": -1.0}, {"stiffness": 0}, {"cohesion": -1}, {"speed": 0},
+               {"restitution": float("nan")}):
+        with pytest.raises(ValueError):
+            lp.Contacts(**kw)
+    with pytest.raises(ValueError):
+        lp.Contacts(model="hertz")
+    c = w.add(lp.Contacts())
+    with pytest.raises(ValueError):
+        c.restitution = 2.0
+    assert c.restitution == 0.5
+    for bad in (-1.0, float("nan"), 1e20, [0.1]):
+        with pytest.raises(ValueError):
+            w.spawn([(0, 0, 0), (1, 0, 0)], radius=bad)
+    assert len(w) == 0
+    # a spawn the C side refuses (a denormal mass: 1/m is not finite) with radii: no particle
+    # and no radius column stay behind (the snapshot bytes are those of before)
+    before = w.snapshot()
+    with pytest.raises(ValueError):
+        w.spawn([(0, 0, 0), (1, 0, 0)], mass=[1.0, 1e-310], radius=0.1)
+    assert len(w) == 0
+    with w._lock:
+        assert lp.lib.ps_world_radii(w._w) == lp.ffi.NULL
+    assert w.snapshot() == before
+    ids = w.spawn((0, 0, 0), radius=0.1)
+    with pytest.raises(lp.StaleIdError):
+        w.set_radius([ids[0], ids[0] + 99], 0.2)
+    assert w.radius.tolist() == pytest.approx([0.1])
+
+
+def test_snapshot_and_pickle_continue_bit_identical():
+    w = lp.World(integrator="verlet", seed=3)
+    rng = np.random.default_rng(1)
+    w.spawn(0.5 * rng.random((60, 3)), vel=rng.random((60, 3)) - 0.5, radius=0.06)
+    c = w.add(lp.Contacts(restitution=0.6, friction=0.4, cohesion=0.01))
+    dt = c.max_stable_dt()
+    w.run(20, dt)
+    assert len(c.pairs()) > 0  # the scene has contacts when it is saved
+    data = w.snapshot()
+    w2 = pickle.loads(pickle.dumps(w))
+    w3 = lp.World()
+    w3.restore(data)
+    w.run(20, dt)
+    w2.run(20, dt)
+    w3.run(20, dt)
+    assert w.state_hash() == w2.state_hash() == w3.state_hash()
+    assert np.array_equal(w3.radius, w.radius)
+    c3 = [s for s in w3.systems if isinstance(s, lp.Contacts)][0]
+    assert (c3.restitution, c3.friction, c3.stiffness) == (0.6, 0.4, None)
