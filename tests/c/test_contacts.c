@@ -323,12 +323,125 @@ TEST(contacts_snapshot_continues_bit_identical) {
 }
 #endif
 
+/* Oblique impact on a wall in the sliding regime (Chung & Ooi 2011, test 3: a sphere hits
+ * a flat wall with normal speed v_n and tangential speed v_t; when the contact slides
+ * throughout, the tangential impulse is mu times the normal one). The wall is a pinned
+ * sphere of radius 100 m, flat to 1e-6 over the slide. Our model caps the friction at mu
+ * times the repulsive part of the normal force, max(k delta + c v_n, 0), so the
+ * tangential impulse is mu m v_n (1 + exp(-zeta w t1)) with t1 = (pi - 2 asin zeta) / w_d
+ * the time the linear spring-dashpot's force turns tensile (where delta'' = 0; delta' there
+ * is -v_n exp(-zeta w t1)): at e = 1 that is Chung & Ooi's mu (1 + e) v_n exactly, below it
+ * a little more (3.3% of it at e = 0.5). Checked within 1% (the dt = t_c / 2000 steps
+ * cost < 0.1%): the tangential speed lost, (that impulse) / m, and the normal rebound
+ * e v_n (friction does not change it). */
+static void oblique(double e, double mu, double vt0, double *vt1, double *vn1, double *want_vt1) {
+    const double r = 0.01, R = 100, k = 1e5, vn0 = 0.5;
+    ps_world *w = make_world(4, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    ps_vec3 xa = v3(-r - 0.001, 0, 0), xb = v3(R, 0, 0), va = v3(vn0, vt0, 0);
+    ps_id ids[2];
+    CHECK_OK(ps_spawn(w, &xa, &va, 1, &ids[0]));
+    CHECK_OK(ps_spawn(w, &xb, NULL, 1, &ids[1]));
+    CHECK_OK(ps_set_pinned(w, ids[1], 1));
+    ps_real rr[2] = {(ps_real)r, (ps_real)R};
+    CHECK_OK(ps_set_radii(w, 2, ids, rr));
+    ps_system *s = add_contacts(w, e, mu, k);
+    const double wn = sqrt(k), z = zeta_of(e), wd = wn * sqrt(1 - z * z);
+    const double t1 = (PI - 2 * asin(z)) / wd;
+    *want_vt1 = vt0 - mu * vn0 * (1 + exp(-z * wn * t1));
+    const double dt = PI / wd / 2000;
+    int in_contact = 0, done = 0;
+    for (int i = 0; i < 20000 && !done; i++) {
+        CHECK_OK(ps_world_step(w, (ps_real)dt, 1));
+        size_t total = 0;
+        CHECK_OK(ps_contacts_pairs(s, 0, NULL, &total));
+        if (total) in_contact = 1;
+        else if (in_contact) done = 1;
+    }
+    CHECK(done, "the contact began and ended");
+    size_t ra;
+    CHECK_OK(ps_row(w, ids[0], &ra));
+    *vt1 = (double)ps_world_velocities(w)[ra].y;
+    *vn1 = -(double)ps_world_velocities(w)[ra].x;
+    test_world_free(w);
+}
+
+TEST(contacts_oblique_impact_sliding) {
+    const double es[] = {0.5, 1.0};
+    const double vts[] = {1.0, 2.0}; /* tan of the incidence: 2 and 4, sliding throughout */
+    for (size_t i = 0; i < 2; i++)
+        for (size_t j = 0; j < 2; j++) {
+            double vt1 = 0, vn1 = 0, want = 0;
+            const double mu = 0.3;
+            oblique(es[i], mu, vts[j], &vt1, &vn1, &want);
+            CHECK_REL(vts[j] - vt1, vts[j] - want, 0.01,
+                      "e %g, v_t %g: tangential speed lost %g, sliding law %g", es[i], vts[j],
+                      vts[j] - vt1, vts[j] - want);
+            CHECK_REL(vn1, es[i] * 0.5, 0.01, "e %g, v_t %g: normal rebound %g = e v_n",
+                      es[i], vts[j], vn1);
+            if (es[i] == 1.0) /* Chung & Ooi's sliding line itself */
+                CHECK_REL(vts[j] - vt1, mu * 2 * 0.5, 0.01, "e = 1: delta v_t = mu (1 + e) v_n");
+        }
+}
+
+/* A closed box of 10^4 colliding particles (the issue's size; no gravity, no walls: the
+ * cloud is a dense random packing with random velocities, far from anything): every pair
+ * force is applied as exact opposites, so the total momentum after 50 steps at the stable
+ * dt is what it was, to round-off (MOM_TOL of sum m |v|), while thousands of contacts act. */
+TEST(contacts_momentum_closed_box_1e4) {
+    enum { N = TEST_N(10000, 256) };
+    ps_world *w = make_world(N, "verlet");
+    CHECK(w != NULL, "world");
+    if (!w) return;
+    static ps_vec3 x[N], v[N];
+    static ps_real m[N], rr[N];
+    static ps_id ids[N];
+    const double side = 0.1 * cbrt((double)N); /* radii 0.04 .. 0.06: overlapping packing */
+    for (size_t i = 0; i < N; i++) {
+        x[i] = v3(side * urand(), side * urand(), side * urand());
+        v[i] = v3(urand() - 0.5, urand() - 0.5, urand() - 0.5);
+        m[i] = (ps_real)(0.5 + urand());
+        rr[i] = (ps_real)(0.04 + 0.02 * urand());
+    }
+    CHECK_OK(ps_spawn_sized(w, N, x, v, m, NULL, rr, ids));
+    ps_system *s = add_contacts(w, 0.6, 0.5, 0);
+    ps_real dt = 0;
+    CHECK_OK(ps_contacts_max_dt(s, &dt));
+    double p0[3] = {0, 0, 0}, p1[3] = {0, 0, 0}, scale = 0;
+    const ps_vec3 *vv = ps_world_velocities(w);
+    const ps_real *mm = ps_world_masses(w);
+    for (size_t i = 0; i < N; i++) {
+        p0[0] += (double)mm[i] * vv[i].x;
+        p0[1] += (double)mm[i] * vv[i].y;
+        p0[2] += (double)mm[i] * vv[i].z;
+        scale += (double)mm[i] * (fabs((double)vv[i].x) + fabs((double)vv[i].y) + fabs((double)vv[i].z));
+    }
+    size_t pairs = 0;
+    CHECK_OK(ps_contacts_pairs(s, 0, NULL, &pairs));
+    CHECK(pairs > N, "a dense packing: %zu pairs in contact", pairs);
+    for (int i = 0; i < 50; i++) CHECK_OK(ps_world_step(w, dt, 1));
+    vv = ps_world_velocities(w);
+    mm = ps_world_masses(w);
+    for (size_t i = 0; i < N; i++) {
+        p1[0] += (double)mm[i] * vv[i].x;
+        p1[1] += (double)mm[i] * vv[i].y;
+        p1[2] += (double)mm[i] * vv[i].z;
+    }
+    for (int a = 0; a < 3; a++)
+        CHECK(fabs(p1[a] - p0[a]) <= MOM_TOL * scale, "momentum axis %d: %.17g -> %.17g", a,
+              p0[a], p1[a]);
+    test_world_free(w);
+}
+
 int main(void) {
     RUN(contacts_two_spheres_restitution_and_duration);
     RUN(contacts_chosen_stiffness_overlap);
     RUN(contacts_momentum_conserved);
     RUN(contacts_pairs_match_brute_force);
     RUN(contacts_bad_input);
+    RUN(contacts_oblique_impact_sliding);
+    RUN(contacts_momentum_closed_box_1e4);
 #ifndef PS_NO_SNAPSHOT
     RUN(contacts_snapshot_continues_bit_identical);
 #else
