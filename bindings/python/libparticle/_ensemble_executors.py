@@ -119,6 +119,16 @@ def _process(jobs, workers, address, retries, run_member):
             pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: the LocalCluster a sweep starts has no dashboard, so nothing shows what a worker's
+#: statistical profiler (a thread sampling every 10 ms), its 20 ms event-loop tick
+#: check and its 0.5 s system monitor gather; they took 19-30% of a member's CPU time
+#: in the worker process (besides the member's own thread; measured with 4 flock
+#: members on 2 busy cores), and 4% with these settings
+_DASK_LOCAL = {"distributed.worker.profile.enabled": False,
+               "distributed.admin.tick.interval": "1s",
+               "distributed.admin.system-monitor.interval": "5s"}
+
+
 def _dask(jobs, workers, address, retries, run_member):
     _need("dask")
     from dask.distributed import Client, LocalCluster, as_completed
@@ -128,9 +138,12 @@ def _dask(jobs, workers, address, retries, run_member):
         client = address
     elif address is None:
         import logging
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None,
-                               silence_logs=logging.ERROR)
+
+        import dask
+        with dask.config.set(_DASK_LOCAL):  # the workers take the config they start with
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address=None,
+                                   silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         client = Client(address)
