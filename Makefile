@@ -91,7 +91,7 @@ LIB_A := $(BUILD)/libparticle.a
 LIB_SO := $(BUILD)/$(SO_FILE)
 EXPORTS := $(BUILD)/libparticle.map
 
-.PHONY: all lib test test-c test-python demo bench python deps venv clean print-build
+.PHONY: all lib test test-layers test-c test-python demo bench python deps venv clean print-build
 
 all: lib
 lib: $(LIB_A) $(LIB_SO)
@@ -174,8 +174,16 @@ $(BUILD)/tests/%: tests/c/%.c tests/c/check.h tests/c/forge.h $(LIB_A)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_TEST) $< -o $@ $(LIB_A) $(LDLIBS)
 
-test-c: $(CTEST_BIN)
-	@tools/run_ctests.sh $(CTEST_BIN)
+# the example plugin (examples/plugins: public headers only) and its test
+PLUGIN_TEST_BIN := $(BUILD)/tests/test_attractor
+$(PLUGIN_TEST_BIN): examples/plugins/test_attractor.c examples/plugins/attractor.c \
+                examples/plugins/attractor.h tests/c/check.h $(LIB_A)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_TEST) -Iexamples/plugins examples/plugins/test_attractor.c \
+	    examples/plugins/attractor.c -o $@ $(LIB_A) $(LDLIBS)
+
+test-c: $(CTEST_BIN) $(PLUGIN_TEST_BIN)
+	@tools/run_ctests.sh $(CTEST_BIN) $(PLUGIN_TEST_BIN)
 
 # ---- Python ---------------------------------------------------------------------
 deps:
@@ -197,8 +205,6 @@ $(PYEXT_STAMP): $(LIB_A) $(VENV)/.ok $(wildcard bindings/python/*.py bindings/py
 PYTEST_ENV := PYTHONPATH=$(ROOT)/bindings/python LP_PRECISION=$(PRECISION) LP_GSL=$(USE_GSL)
 # the Dask and Ray ensemble tests need the extras: make test-ensemble (CI runs it)
 ENSEMBLE_CLUSTER_TESTS := tests/python/test_ensemble_cluster.py
-test-python: $(PYEXT_STAMP)
-	$(PYTEST_ENV) $(PY) -m pytest -q tests/python --ignore=$(ENSEMBLE_CLUSTER_TESTS)
 
 # ensembles on Dask (a LocalCluster) and Ray (local): installs the optional extras
 # dask[distributed] and ray into the .venv (requirements-ensemble.txt), then runs their
@@ -238,7 +244,23 @@ typecheck: $(PYEXT_STAMP)
 wheel-test: venv
 	tools/install/wheel_test.sh "$(PY)" "$(PYTHON_SYS)" "$(ROOT)/$(BUILD_ROOT)/wheel-test"
 
-test: venv lib test-c test-python examples $(if $(filter 1,$(SANITIZE)),,typecheck)
+test: venv lib test-layers test-c test-python examples $(if $(filter 1,$(SANITIZE)),,typecheck)
+
+# the example plugin as a shared object for its Python class: the library's functions
+# stay undefined, resolved against the loaded extension (examples/plugins/attractor.py)
+EXAMPLE_SO := $(BUILD)/examples/libattractor.so
+$(EXAMPLE_SO): examples/plugins/attractor.c examples/plugins/attractor.h $(HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_LIB) -shared examples/plugins/attractor.c -o $@
+
+test-python: $(PYEXT_STAMP) $(EXAMPLE_SO)
+	$(PYTEST_ENV) LP_ATTRACTOR_SO=$(ROOT)/$(EXAMPLE_SO) $(PY) -m pytest -q tests/python \
+	    examples/plugins --ignore=$(ENSEMBLE_CLUSTER_TESTS)
+
+# the include directions (DESIGN.md section 1), and a test that the check catches a violation
+test-layers:
+	@$(PYTHON_SYS) tools/check_layers.py
+	@$(PYTHON_SYS) tests/layers/test_check_layers.py
 
 demo: $(PYEXT_STAMP)
 	$(PYTEST_ENV) $(PY) -m libparticle demo --out $(ROOT)/build/demo.gif
@@ -314,11 +336,13 @@ clean:
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
 # + gravity, drag, wind (uniform, vortex and gust fields), springs, planes: the goal
 # configuration, MCU_GOAL_PLUGINS with MCU_GOAL_SWITCHES (make mcu-goal, which make mcu
-# runs). Measured 24566: met, 10 to spare (core 9460, integrators 1474, collide 6668,
-# spring 3804, wind 2534, gravity 418, drag 208; the neighbour grid, src/spatial, is not
+# runs). Measured 24576: met, 0 to spare (core 9472, integrators 1474, collide 6720,
+# spring 3752, wind 2532, gravity 418, drag 208; the neighbour grid, src/spatial, is not
 # part of it: none of these plugins uses it). The wind fields took about 2.2 KiB; the
 # room came from PS_NO_ERROR_TEXT (about 2.2 KiB of .text and 6 KiB of .rodata over the
-# goal plugins, and ps__vec_finite out of line in that build: 184 bytes of .text).
+# goal plugins, and ps_vec_finite out of line in fixed-memory builds: 184 bytes of
+# .text). The public plugin interface (particle/plugin.h) then cost about 170 bytes,
+# found in the same configuration (docs/mcu.md).
 # make mcu fails when it is over (MCU_GOAL_ENFORCE=0 makes that a warning).
 MCU_TEXT_BUDGET ?= 74434
 MCU_TEXT_BUDGET_BASE ?= 28672

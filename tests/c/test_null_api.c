@@ -7,6 +7,7 @@
  * with a NULL it cannot use answers an error status (or 0 / NULL for a getter) and
  * does not crash, which ASan and UBSan (make test SANITIZE=1) would report. */
 #include "check.h"
+#include "particle/plugin.h"
 
 #define BAD(expr) CHECK((expr) != PS_OK, "%s accepted NULL", #expr)
 #define NOCRASH(expr) ((void)(expr))
@@ -176,6 +177,41 @@ static void null_everything(void) {
     BAD(ps_grid_nearest(NULL, NULL, 1, 1, NULL, NULL, NULL));
     BAD(ps_world_neighbors(NULL, 1, NULL, 1, 0, 1, 0, NULL, NULL, NULL));
     BAD(ps_grid_for_eval(NULL, NULL, 1, NULL));
+    BAD(ps_grid_for_eval_k(NULL, NULL, 1, 0, NULL));
+    ps_grid_destroy_in(NULL, NULL);
+    ps_grid_cells_of(NULL, NULL);
+    ps_grid_cells cells;
+    ps_grid_cells_of(NULL, &cells);
+    CHECK(cells.n == 0 && cells.x == NULL, "cells of no grid");
+    ps_grid_runs_begin_hashed(NULL, NULL, NULL);
+    CHECK(ps_grid_runs_next_other(NULL, NULL, NULL) == 0, "runs");
+    CHECK(ps_grid_cells_knn(NULL, NULL, 1, 0, 0, NULL) == 0, "knn");
+    NOCRASH(ps_grid_cell_of(1, 1));
+    /* plugin.h */
+    CHECK(ps_fail(NULL, PS_ERR_CALLBACK, "no world") == PS_ERR_CALLBACK, "fail without a world");
+    CHECK(ps_fail_status(NULL, PS_ERR_CALLBACK) == PS_ERR_CALLBACK, "fail_status without a world");
+#ifndef PS_NO_ERROR_TEXT
+    CHECK(ps_format(NULL, 0, "%d", 12) == 2, "format counts without a buffer");
+#else
+    CHECK(ps_format(NULL, 0, "%d", 12) == 0, "no formatter: nothing to count");
+#endif
+#ifdef PS_NO_HEAP
+    CHECK(ps_vec_finite(NULL) == 0, "vec finite"); /* out of line only in fixed-memory builds */
+#endif
+    ps_world_set_error(NULL, "x");
+    ps_world_save_error(NULL, NULL, 4);
+    CHECK(ps_world_arena_free(NULL) == 0, "arena free");
+    CHECK(ps_world_out_of_memory(NULL) == PS_ERR_INVALID_ARG, "out of memory");
+    CHECK(ps_world_eval_id(NULL) == 0 && ps_world_new_eval(NULL) == 0, "eval id");
+    size_t nforce = 5;
+    CHECK(ps_world_step_forces(NULL, &nforce) == NULL && nforce == 0, "step forces");
+    CHECK(ps_world_step_forces(NULL, NULL) == NULL, "step forces, no count");
+    CHECK(ps_world_rows_independent(NULL) == 0, "rows independent");
+    BAD(ps_world_integrate_rows(NULL, 0, 1, NULL, NULL, 0, 1, 0));
+    BAD(ps_world_set_chunk_hooks(NULL, NULL, NULL, NULL));
+    CHECK(ps_system_slot(NULL) == (size_t)-1, "slot");
+    CHECK(ps_world_system_in_slot(NULL, 0) == NULL, "system in slot");
+    CHECK(ps_system_seq(NULL) == 0, "seq");
 #ifndef PS_NO_MOUSE
     NOCRASH(ps_mouse_def_default());
     BAD(ps_add_mouse(NULL, NULL, NULL));
@@ -274,6 +310,15 @@ static void null_arguments(ps_world *w) {
     }
 #endif
     BAD(ps_grid_create(w, 0, 0, NULL));
+    NOCRASH(ps_world_step_forces(w, NULL)); /* count may be NULL */
+    ps_world_set_error(w, "kept as it is: %s");
+    char saved[8];
+    ps_world_save_error(w, saved, sizeof saved);
+    CHECK(strcmp(saved, "kept as") == 0, "saved, truncated: %s", saved);
+    ps_world_set_error(w, NULL);
+    CHECK(ps_world_last_error(w)[0] == '\0', "NULL clears the message");
+    BAD(ps_world_integrate_rows(w, 0, 1, NULL, NULL, 0, 1, 0));
+    CHECK(ps_world_system_in_slot(w, (size_t)-1) == NULL, "no such slot");
     BAD(ps_world_neighbors(w, 1, NULL, 1, 0, 1, 0, NULL, NULL, NULL));
 #ifndef PS_NO_MOUSE
     BAD(ps_add_mouse(w, NULL, NULL));
@@ -302,6 +347,7 @@ static void removed_system(ps_world *w) {
     ps_system_set_group(s, 1);
     ps_system_set_enabled(s, 1);
     CHECK(ps_system_class_of(s) == NULL, "a removed system has no class");
+    CHECK(ps_system_slot(s) == (size_t)-1, "a removed system has no slot");
 #ifndef PS_NO_COLLIDE
     CHECK(ps_is_collider(s) == 0, "collider");
     ps_collider_stats cs;

@@ -17,6 +17,7 @@ def _declared():
         text = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
         text = re.sub(r"#[^\n]*", "", text)
         text = re.sub(r"typedef\s+struct[^{;]*\{[^}]*\}[^;]*;", "", text, flags=re.S)
+        text = re.sub(r"\btypedef\b[^;{]*;", "", text)  # function-pointer types are not functions
         for m in re.finditer(r"\b(ps_\w+)\s*\([^;{]*\)\s*;", text):
             names.add(m.group(1))
     return names

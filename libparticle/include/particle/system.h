@@ -75,6 +75,13 @@ typedef enum ps_phase {
 
 typedef struct ps_system ps_system;
 
+/* Coefficients of a linear force F = m accel + force - damping v. */
+typedef struct ps_linear {
+    ps_vec3 accel;
+    ps_vec3 force;
+    ps_real damping;
+} ps_linear;
+
 /* One force evaluation over a block of rows row0 .. row0 + n - 1. Every array is
  * already offset to row0: index i is row row0 + i. x and v may be an integrator's
  * intermediate state, not the world's columns. A force system adds weight * F into
@@ -90,14 +97,12 @@ typedef struct ps_eval {
     ps_real weight;  /* of the system being applied */
     uint32_t group;  /* of the system being applied */
     int full;        /* 1 if the block is all rows (non-local systems only ever see that) */
+    /* The linear forces folded into the integrator's coefficients (gravity, drag, uniform
+     * wind with group PS_GROUP_ALL; weights applied): they are NOT in f. A late force
+     * that needs a row's total force adds m accel [unpinned] + force - damping v itself.
+     * Never NULL inside a step or ps_world_compute_forces (all zero: nothing folded). */
+    const ps_linear *folded;
 } ps_eval;
-
-/* Coefficients of a linear force F = m accel + force - damping v. */
-typedef struct ps_linear {
-    ps_vec3 accel;
-    ps_vec3 force;
-    ps_real damping;
-} ps_linear;
 
 typedef struct ps_system_class {
     const char *name;        /* unique: "gravity", "drag", ... */

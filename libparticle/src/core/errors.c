@@ -106,7 +106,7 @@ static size_t vformat(char *out, size_t size, const char *fmt, va_list ap) {
     return s.len;
 }
 
-size_t ps__format(char *out, size_t size, const char *fmt, ...) {
+size_t ps_format(char *out, size_t size, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     size_t n = vformat(out, size, fmt, ap);
@@ -114,7 +114,7 @@ size_t ps__format(char *out, size_t size, const char *fmt, ...) {
     return n;
 }
 
-ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...) {
+ps_status ps_fail(ps_world *w, ps_status st, const char *fmt, ...) {
     if (w) {
         va_list ap;
         va_start(ap, fmt);
@@ -124,17 +124,23 @@ ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...) {
     return st;
 }
 
-#else
-int ps__vec_finite(const ps_vec3 *a) {
+#endif /* PS_NO_ERROR_TEXT */
+
+/* ps_fail's -DPS_NO_ERROR_TEXT form (particle/plugin.h); in every build, so that a plugin
+ * built with the switch links against a library built without it */
+ps_status ps_fail_status(ps_world *w, ps_status st) {
+    ps_world_set_error(w, ps_status_str(st));
+    return st;
+}
+
+#ifdef PS_NO_HEAP
+/* particle/plugin.h: fixed-memory (firmware) builds keep one out-of-line copy */
+int ps_vec_finite(const ps_vec3 *a) {
+    if (!a) return 0;
     ps_real s = a->x * (ps_real)0 + a->y * (ps_real)0 + a->z * (ps_real)0;
     return s == s; /* a finite component times 0 is 0, inf * 0 and NaN * 0 are NaN (IEEE 754) */
 }
-
-ps_status ps__fail_status(ps_world *w, ps_status st) {
-    if (w) ps__copy_str(w->err, sizeof w->err, ps_status_str(st));
-    return st;
-}
-#endif /* PS_NO_ERROR_TEXT */
+#endif
 
 void ps__copy_str(char *out, size_t size, const char *src) {
     size_t i = 0;

@@ -3,47 +3,27 @@
 #ifndef PS_INTERNAL_H
 #define PS_INTERNAL_H
 
-#include <math.h>
-#include <string.h>
 #include "particle/particle.h"
-
-#ifdef PS_FLOAT
-#define PS_SQRT sqrtf
-#define PS_EXP expf
-#define PS_FABS fabsf
-#define PS_R(x) ((ps_real)(x##f))
-#else
-#define PS_SQRT sqrt
-#define PS_EXP exp
-#define PS_FABS fabs
-#define PS_R(x) ((ps_real)(x))
-#endif
-
-#define PS_ISFINITE(x) ((x) - (x) == (x) - (x)) /* false for NaN and +-Inf, no libm */
+#include "particle/plugin.h"
 
 /* Rows per chunk when every force is local: the chunk's state and every integrator stage
  * stay in cache. The chunk scratch is (1 + PS_MAX_SCRATCH) * PS_CHUNK vec3 of every world,
  * so the no-heap (microcontroller) build, which has no cache to fill and little RAM,
- * uses 64 rows: 4.5 KiB of floats instead of 18 KiB. -DPS_CHUNK=n overrides. */
-#ifndef PS_CHUNK
-#ifdef PS_NO_HEAP
-#define PS_CHUNK 64
-#else
-#define PS_CHUNK 256
-#endif
-#endif
+ * uses 64 rows: 4.5 KiB of floats instead of 18 KiB.
+ * PS_CHUNK (particle/plugin.h): rows per chunk. -DPS_CHUNK=n overrides. */
 #define PS_MAX_SCRATCH 5      /* vec3 scratch arrays an integrator may ask for */
 #define PS_MAX_COLUMNS 24     /* built-in + plugin columns */
 #define PS_COLUMN_NAME 24
 #define PS_PARAMS_MAX 256     /* largest def struct a system can hold */
-#define PS_ERR_MAX 200
+#define PS_ERR_MAX PS_ERROR_MAX
 #define PS_ROW_NONE 0xFFFFFFFFu
 #define PS_MAX_SUBSTEPS 1000000
 #define PS_MAX_SYSTEMS 64      /* upper bound of def.max_systems */
 
-enum {
-    PS_COL_X = 0, PS_COL_V, PS_COL_F, PS_COL_M, PS_COL_IM, PS_COL_GROUPS, PS_COL_ID,
-    PS_COL_BUILTIN
+enum { /* the public PS_COLUMN_* indices (particle/plugin.h) */
+    PS_COL_X = PS_COLUMN_POSITION, PS_COL_V = PS_COLUMN_VELOCITY, PS_COL_F = PS_COLUMN_FORCE,
+    PS_COL_M = PS_COLUMN_MASS, PS_COL_IM = PS_COLUMN_INV_MASS, PS_COL_GROUPS = PS_COLUMN_GROUPS,
+    PS_COL_ID = PS_COLUMN_ID, PS_COL_BUILTIN = PS_COLUMN_BUILTIN
 };
 /* slot_row[] of a free slot: PS_SLOT_FREE | p, where the ID column's row p (count <= p <
  * count + nfree) holds the id the slot hands out next. Retired slots: PS_ROW_NONE. */
@@ -116,15 +96,15 @@ typedef struct ps_plan {
     ps_linear lin;          /* folded linear forces, weights applied */
     int local;              /* every force in `force` is local: chunk the rows */
     /* Work a plugin (the colliders) fuses into integrate()'s chunk loop when the plan is
-     * local, set by its begin hook (plan() clears it every step). For each chunk of rows
+     * local, set by its begin hook through ps_world_set_chunk_hooks (particle/plugin.h;
+     * plan() clears them every step). For each chunk of rows
      * [row0, row0 + n): chunk_pre before the integrator advances it, with sx, sv the
      * chunk's s_n if the step already keeps it (the guard's backup of this sub-step),
      * else NULL; it sets *lin_only = 1 if no force system of the plan adds anything to
      * these rows (the chunk then takes the integrator's folded-only path: the same
      * arithmetic). chunk_post after the integrator (the chunk scratch is free again). */
-    ps_status (*chunk_pre)(void *ctx, size_t row0, size_t n, const ps_vec3 *sx,
-                           const ps_vec3 *sv, int *lin_only);
-    ps_status (*chunk_post)(void *ctx, size_t row0, size_t n);
+    ps_chunk_pre_fn chunk_pre;
+    ps_chunk_post_fn chunk_post;
     void *chunk_ctx;
 } ps_plan;
 
@@ -182,26 +162,15 @@ struct ps_world {
 #define W_GROUPS(w) ((uint32_t *)(w)->cols[PS_COL_GROUPS].data)
 #define W_ID(w) ((ps_id *)(w)->cols[PS_COL_ID].data)
 
-/* errors.c: set the message (a tiny printf: %s %d %u %zu %llu, and %g for a ps_real
- * passed as PS_RV(x): a struct, so the float build never promotes to double). */
-typedef struct ps_rbox { ps_real v; } ps_rbox;
-#define PS_RV(x) ((ps_rbox){(ps_real)(x)})
-#ifndef PS_NO_ERROR_TEXT
-ps_status ps__fail(ps_world *w, ps_status st, const char *fmt, ...);
-size_t ps__format(char *out, size_t size, const char *fmt, ...);
-#else
-/* -DPS_NO_ERROR_TEXT (firmware; docs/mcu.md): no formatter and no message texts in the
- * image; the world's last error is the status name ("PS_ERR_INVALID_ARG"), a validate
- * hook's message is empty. The format and its arguments are not evaluated: none may have
- * side effects, and a variable used only in a message needs a (void) use of its own. */
-ps_status ps__fail_status(ps_world *w, ps_status st);
-#define ps__fail(w, st, ...) ps__fail_status((w), (st))
-static inline size_t ps__format_none(char *out, size_t size) {
-    if (out && size) out[0] = '\0';
-    return 0;
-}
-#define ps__format(out, size, ...) ps__format_none((out), (size))
-#endif
+/* The library's own names for the plugin interface's helpers (particle/plugin.h; with
+ * -DPS_NO_ERROR_TEXT ps_fail and ps_format are macros there that drop the message). */
+#define ps__fail ps_fail
+#define ps__format ps_format
+#define ps__align_up ps_align_up
+#define ps__vec_finite ps_vec_finite
+#define ps__integrate_rows ps_world_integrate_rows
+
+/* errors.c */
 void ps__clear_error(ps_world *w);
 /* Copies the string src into out (size bytes, truncated, always terminated). */
 void ps__copy_str(char *out, size_t size, const char *src);
@@ -231,7 +200,6 @@ ps_allocator ps__default_allocator(void);
 void *ps__alloc(ps_world *w, size_t size);
 void ps__free(ps_world *w, void *p, size_t size);
 void ps__arena_unpoison(ps_world *w); /* sanitizer builds: the arena back to the caller */
-size_t ps__align_up(size_t n, size_t a);
 void ps__arena_rewind(ps_world *w, size_t used); /* everything past `used` given back */
 
 /* world.c */
@@ -267,23 +235,6 @@ const ps_integrator_class *ps__find_integrator(const char *name);
 ps_status ps__block_accel(const ps_block *b, ps_real t, const ps_vec3 *x, const ps_vec3 *v,
                           ps_vec3 *a);
 
-/* step.c: advances rows row0 .. row0 + n - 1 (n <= PS_CHUNK) from the state (x[i], v[i])
- * -- not the world's columns -- by h from time t with the world's integrator, the same
- * update the step applies to them. For colliders re-running a particle's path inside a
- * step (after the integrator, during PS_PHASE_COLLIDE or the plan's chunk_post: it uses
- * the chunk scratch). lin_only: the caller knows that no force system adds anything to
- * these rows, so the integrator may take its folded-only path (the same arithmetic).
- * Only when the step's plan is local (every force local, integrator not whole-state):
- * else PS_ERR_UNSUPPORTED. */
-ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_vec3 *v,
-                             ps_real t, ps_real h, int lin_only);
-
-/* Internal class flag (not in system.h): a collide-phase class whose apply() adds the
- * folded linear forces (ps_plan.lin) itself where it needs a row's total force (the
- * colliders' contact force), so plan() keeps folding them with it present. A late force
- * without it reads the accumulated force: then nothing is folded. */
-#define PS__SYSTEM_SEES_FOLDED 0x100u
-
 /* The block's accelerations come from the folded linear forces alone: the plan has no
  * other force system, or the caller knows that none adds anything to these rows
  * (ps_block.lin_only: a collider's quiet chunk). ps__block_accel then skips the force
@@ -308,34 +259,5 @@ static inline ps_vec3 ps__lin_accel(const ps_linear *L, ps_real k, const ps_vec3
     a.z = g * L->accel.z + k * (L->force.z - L->damping * v->z);
     return a;
 }
-
-/* The seed's damped spring, shared by springs and the mouse: with l = (lx, ly, lz) =
- * x_a - x_b and dv = v_a - v_b, the force on a is
- *   F_a = -weight (ks (|l| - rest) + kd (dv.l)/|l|) l/|l|   (F_b = -F_a).
- * At |l| = 0 there is no direction: returns 0 and leaves *fa alone (no force, no NaN). */
-static inline int ps__spring_force(ps_real lx, ps_real ly, ps_real lz, ps_real dvx, ps_real dvy,
-                                   ps_real dvz, ps_real ks, ps_real kd, ps_real rest,
-                                   ps_real weight, ps_vec3 *fa) {
-    const ps_real l2 = lx * lx + ly * ly + lz * lz;
-    if (!(l2 > 0)) return 0;
-    const ps_real len = PS_SQRT(l2), inv = 1 / len;
-    const ps_real nx = lx * inv, ny = ly * inv, nz = lz * inv;
-    const ps_real dvn = dvx * nx + dvy * ny + dvz * nz;
-    const ps_real fm = -weight * (ks * (len - rest) + kd * dvn);
-    fa->x = fm * nx;
-    fa->y = fm * ny;
-    fa->z = fm * nz;
-    return 1;
-}
-
-/* Vector helpers. */
-#ifdef PS_NO_ERROR_TEXT
-/* the size-first firmware build: one copy (errors.c) instead of one per caller */
-int ps__vec_finite(const ps_vec3 *a);
-#else
-static inline int ps__vec_finite(const ps_vec3 *a) {
-    return PS_ISFINITE(a->x) && PS_ISFINITE(a->y) && PS_ISFINITE(a->z);
-}
-#endif
 
 #endif

@@ -34,8 +34,6 @@ void ps__arena_unpoison(ps_world *w) {
         PS_UNPOISON(w->arena_base + head, w->arena_size - head);
 }
 
-size_t ps__align_up(size_t n, size_t a) { return (n + (a - 1)) & ~(a - 1); }
-
 #ifndef PS_NO_HEAP
 /* malloc-backed aligned allocation (C99 has no aligned_alloc): the pointer malloc
  * returned is kept just below the aligned block. */
@@ -113,4 +111,14 @@ void *ps_world_alloc(ps_world *w, size_t size, size_t align) {
 
 void ps_world_free(ps_world *w, void *ptr, size_t size) {
     if (w) ps__free(w, ptr, size);
+}
+
+size_t ps_world_arena_free(const ps_world *w) {
+    if (!w) return 0;
+    if (!w->arena) return (size_t)-1;
+    return w->arena_size - w->arena_used; /* used never exceeds size */
+}
+
+ps_status ps_world_out_of_memory(const ps_world *w) {
+    return !w ? PS_ERR_INVALID_ARG : w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM;
 }

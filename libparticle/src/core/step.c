@@ -17,12 +17,8 @@ static int force_slot(const ps_system_class *c) {
 static void plan(ps_world *w) {
     ps_plan *p = &w->plan;
     memset(p, 0, sizeof *p);
-    int late = 0;
     for (size_t i = 0; i < w->nsystems; i++) {
         ps_system *s = w->order[i];
-        if (s->enabled && force_slot(s->cls) == PS_PHASE_LATE_FORCE &&
-            !(s->cls->flags & PS__SYSTEM_SEES_FOLDED))
-            late = 1;
         if (s->enabled && s->cls->begin) p->begin[p->nbegin++] = s;
     }
     p->local = !w->integ->whole_state;
@@ -31,9 +27,9 @@ static void plan(ps_world *w) {
         for (size_t i = 0; i < w->nsystems; i++) {
             ps_system *s = w->order[i];
             if (!s->enabled || force_slot(s->cls) != ph) continue;
-            /* a late force reads the total: then nothing may hide in the coefficients
-             * (unless it adds them itself: PS__SYSTEM_SEES_FOLDED, the colliders) */
-            if ((s->cls->flags & PS_SYSTEM_LINEAR) && s->group == PS_GROUP_ALL && !late) {
+            /* folded into the integrator's coefficients; a late force that needs a
+             * row's total force adds them itself (ps_eval.folded) */
+            if ((s->cls->flags & PS_SYSTEM_LINEAR) && s->group == PS_GROUP_ALL) {
                 ps_linear c;
                 s->cls->linear(s, &c);
                 p->lin.accel.x += s->weight * c.accel.x;
@@ -76,6 +72,7 @@ static ps_status accumulate(const ps_block *b, ps_real t, const ps_vec3 *x, cons
     e.inv_mass = W_IM(w) + b->row0;
     e.groups = W_GROUPS(w) + b->row0;
     e.full = b->full;
+    e.folded = &p->lin;
     for (size_t k = 0; k < p->nforce; k++) {
         ps_system *s = p->force[k];
         e.weight = s->weight;
@@ -130,8 +127,10 @@ static ps_status run_begin(ps_world *w, ps_real t, ps_real h) {
 
 /* First row in [0, n) whose position or velocity is not finite, or (size_t)-1. The first
  * pass has no branch per row: x - x is 0 for a finite x and NaN otherwise, so the three
- * sums (independent chains, for speed) stay exactly 0 unless some value is not finite. */
+ * sums (independent chains, for speed) stay exactly 0 unless some value is not finite.
+ * -DPS_NO_FAST_PATHS (firmware: code size) keeps only the row loop: the same answer. */
 static size_t first_nonfinite_rows(const ps_vec3 *x, const ps_vec3 *v, size_t n) {
+#ifndef PS_NO_FAST_PATHS
     ps_real s0 = 0, s1 = 0, s2 = 0;
     for (size_t i = 0; i < n; i++) {
         s0 += (x[i].x - x[i].x) + (v[i].x - v[i].x);
@@ -139,6 +138,7 @@ static size_t first_nonfinite_rows(const ps_vec3 *x, const ps_vec3 *v, size_t n)
         s2 += (x[i].z - x[i].z) + (v[i].z - v[i].z);
     }
     if (s0 + s1 + s2 == 0) return (size_t)-1;
+#endif
     for (size_t i = 0; i < n; i++)
         if (!ps__vec_finite(&x[i]) || !ps__vec_finite(&v[i])) return i;
     return (size_t)-1;
@@ -206,12 +206,14 @@ static ps_status integrate(ps_world *w, ps_real t, ps_real h, int backup, int su
     return w->integ->step(&b, t, h);
 }
 
-ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_vec3 *v,
-                             ps_real t, ps_real h, int lin_only) {
-    if (!w->plan.local || w->integ->whole_state)
+ps_status ps_world_integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_vec3 *v,
+                                  ps_real t, ps_real h, int lin_only) {
+    if (!w) return PS_ERR_INVALID_ARG;
+    if (!w->plan.local) /* (plan() starts it at !whole_state) */
         return ps__fail(w, PS_ERR_UNSUPPORTED, "rows cannot be integrated alone in this plan");
-    if (n > PS_CHUNK || row0 > w->count || n > w->count - row0)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "rows %zu + %zu out of range", row0, n);
+    if (!x || !v || n > PS_CHUNK || row0 > w->count || n > w->count - row0)
+        return ps__fail(w, PS_ERR_INVALID_ARG, "rows %zu + %zu out of range, or no state (x, v)",
+                        row0, n);
     ps_block b;
     memset(&b, 0, sizeof b);
     ps_vec3 *cs = w->scr.chunk;
@@ -226,6 +228,34 @@ ps_status ps__integrate_rows(ps_world *w, size_t row0, size_t n, ps_vec3 *x, ps_
     b.nsub = 1;
     b.lin_only = lin_only;
     return w->integ->step(&b, t, h);
+}
+
+/* ---- the step, for plugins (particle/plugin.h) ------------------------------------ */
+
+ps_system *const *ps_world_step_forces(const ps_world *w, size_t *count) {
+    size_t n = 0;
+    ps_system *const *f = NULL;
+    if (w) {
+        n = w->plan.nforce;
+        f = w->plan.force;
+    }
+    if (count) *count = n;
+    return f;
+}
+
+/* plan() starts local at !whole_state: local already says both */
+int ps_world_rows_independent(const ps_world *w) { return w ? w->plan.local : 0; }
+
+ps_status ps_world_set_chunk_hooks(ps_world *w, ps_chunk_pre_fn pre, ps_chunk_post_fn post,
+                                   void *ctx) {
+    if (!w) return PS_ERR_INVALID_ARG;
+    if (!w->plan.local || (w->plan.chunk_ctx && w->plan.chunk_ctx != ctx))
+        return ps__fail(w, PS_ERR_UNSUPPORTED, "chunk hooks: rows are not advanced chunk by "
+                        "chunk in this step, or another plugin holds them");
+    w->plan.chunk_pre = pre;
+    w->plan.chunk_post = post;
+    w->plan.chunk_ctx = ctx;
+    return PS_OK;
 }
 
 
@@ -393,6 +423,11 @@ int ps_world_substeps(const ps_world *w) { return w ? w->substeps : 0; }
 ps_real ps_world_time(const ps_world *w) { return w ? w->time : 0; }
 uint64_t ps_world_steps(const ps_world *w) { return w ? w->steps : 0; }
 ps_id ps_world_bad_id(const ps_world *w) { return w ? w->bad_id : PS_NULL_ID; }
+
+/* (here, not in errors.c: a call to ps__copy_str, not another inlined copy of it) */
+void ps_world_set_error(ps_world *w, const char *msg) {
+    if (w) ps__copy_str(w->err, sizeof w->err, msg ? msg : "");
+}
 
 ps_status ps_world_set_time(ps_world *w, ps_real t) {
     if (!w) return PS_ERR_INVALID_ARG;

@@ -122,3 +122,14 @@ void ps_system_set_enabled(ps_system *s, int enabled) {
     if (s) s->enabled = enabled ? 1 : 0;
 }
 int ps_system_enabled(const ps_system *s) { return s ? s->enabled : 0; }
+
+size_t ps_system_slot(const ps_system *s) {
+    return s && s->world ? (size_t)(s - s->world->systems) : (size_t)-1; /* removed: no world */
+}
+
+ps_system *ps_world_system_in_slot(const ps_world *w, size_t slot) {
+    if (!w || slot >= w->max_systems || !w->systems[slot].cls) return NULL;
+    return &w->systems[slot];
+}
+
+uint32_t ps_system_seq(const ps_system *s) { return s ? s->seq : 0; }

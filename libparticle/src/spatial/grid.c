@@ -130,6 +130,33 @@ void ps_grid_destroy(ps_grid *g) {
     ps__free(w, g, sizeof(ps_grid));
 }
 
+uint64_t ps_world_eval_id(const ps_world *w) { return w ? w->eval_id : 0; }
+uint64_t ps_world_new_eval(ps_world *w) { return w ? ++w->eval_id : 0; }
+
+void ps_grid_destroy_in(ps_world *w, ps_grid *g) {
+    if (!w || !g) return;
+    g->w = w;
+    ps_grid_destroy(g);
+}
+
+void ps_grid_cells_of(const ps_grid *g, ps_grid_cells *out) {
+    if (!out) return;
+    memset(out, 0, sizeof *out);
+    if (!g) return;
+    out->n = g->n;
+    out->x = g->x;
+    out->v = g->v;
+    out->id = g->id;
+    out->row = g->row;
+    out->start = g->start;
+    out->nb = g->nb;
+    out->cell = g->cell;
+    out->inv = g->inv;
+    out->hashed = g->hashed;
+    memcpy(out->lo, g->lo, sizeof out->lo);
+    memcpy(out->ext, g->ext, sizeof out->ext);
+}
+
 /* Heap worlds: room for `cap` particles (contents are lost; a build follows). */
 static ps_status grow(ps_grid *g, size_t cap) {
     ps_world *w = g->w;
@@ -208,14 +235,14 @@ static void build(ps_grid *g, const ps_vec3 *X, const ps_vec3 *V, const uint32_t
     if (n == 0) return;
     const ps_real inv = g->inv;
     /* pass 1: bounding box of the cells */
-    int32_t lo[3] = {PS__CELL_LIM, PS__CELL_LIM, PS__CELL_LIM}, hi[3] = {-PS__CELL_LIM, -PS__CELL_LIM, -PS__CELL_LIM};
+    int32_t lo[3] = {PS_GRID_CELL_LIM, PS_GRID_CELL_LIM, PS_GRID_CELL_LIM}, hi[3] = {-PS_GRID_CELL_LIM, -PS_GRID_CELL_LIM, -PS_GRID_CELL_LIM};
     for (size_t r = 0; r < N; r++) {
         if (!(G[r] & group)) {
             g->key[r] = KEY_NONE;
             continue;
         }
         g->key[r] = 0;
-        int32_t c[3] = {ps__cell_of(X[r].x, inv), ps__cell_of(X[r].y, inv), ps__cell_of(X[r].z, inv)};
+        int32_t c[3] = {ps_grid_cell_of(X[r].x, inv), ps_grid_cell_of(X[r].y, inv), ps_grid_cell_of(X[r].z, inv)};
         for (int a = 0; a < 3; a++) {
             if (c[a] < lo[a]) lo[a] = c[a];
             if (c[a] > hi[a]) hi[a] = c[a];
@@ -246,7 +273,7 @@ static void build(ps_grid *g, const ps_vec3 *X, const ps_vec3 *V, const uint32_t
     memset(S, 0, (nb + 2) * sizeof(uint32_t));
     for (size_t r = 0; r < N; r++) {
         if (K[r] == KEY_NONE) continue;
-        int32_t cx = ps__cell_of(X[r].x, inv), cy = ps__cell_of(X[r].y, inv), cz = ps__cell_of(X[r].z, inv);
+        int32_t cx = ps_grid_cell_of(X[r].x, inv), cy = ps_grid_cell_of(X[r].y, inv), cz = ps_grid_cell_of(X[r].z, inv);
         uint32_t b = dense ? dense_bucket(g, cx, cy, cz) : hash3(cx, cy, cz, nb);
         K[r] = b;
         S[b + 2]++;
@@ -283,10 +310,14 @@ ps_status ps_grid_build(ps_grid *g, ps_real cell, uint32_t group) {
 size_t ps_grid_count(const ps_grid *g) { return g ? g->n : 0; }
 ps_real ps_grid_cell(const ps_grid *g) { return g ? g->cell : 0; }
 
-ps_status ps__grid_for_eval(ps_grid *mine, const ps_eval *e, ps_real cell, uint32_t k_auto,
+ps_status ps_grid_for_eval_k(ps_grid *mine, const ps_eval *e, ps_real cell, uint32_t k_auto,
                             const ps_grid **out) {
     if (!mine || !e || !out || !e->world) return PS_ERR_INVALID_ARG;
     ps_world *w = e->world;
+    if (cell > 0 ? !radius_ok(cell) : !(cell <= 0 && k_auto >= 1))
+        return ps__fail(w, PS_ERR_INVALID_ARG, "grid: cell size must be finite and in [1e-15, "
+                        "1e15], or <= 0 with k_auto >= 1 (chosen for k-nearest), got %g",
+                        PS_RV(cell));
     /* the grids of w are those in its list; they learn w's address again here because a
      * snapshot load moves the world's contents into the caller's struct */
     int listed = 0;
@@ -324,7 +355,7 @@ ps_status ps_grid_for_eval(ps_grid *mine, const ps_eval *e, ps_real cell, const 
     if (!radius_ok(cell))
         return ps__fail(mine->w, PS_ERR_INVALID_ARG,
                         "grid: cell size must be finite and in [1e-15, 1e15], got %g", PS_RV(cell));
-    return ps__grid_for_eval(mine, e, cell, 0, out);
+    return ps_grid_for_eval_k(mine, e, cell, 0, out);
 }
 
 /* ---- iteration -------------------------------------------------------------------- */
@@ -341,12 +372,15 @@ static void sort_u32(uint32_t *a, int n) {
     }
 }
 
-void ps__grid_begin_hashed(ps__grid_it *it, const int32_t *l, const int32_t *h) {
-    const ps_grid *g = it->g;
+void ps_grid_runs_begin_hashed(ps_grid_runs *it, const int32_t *l, const int32_t *h) {
+    if (!it) return;
+    it->mode = 0;
+    if (!l || !h || !it->g) return;
+    const ps_grid_cells *g = it->g;
     uint64_t cells = 1;
     for (int a = 0; a < 3; a++) {
         uint64_t e = (uint64_t)((int64_t)h[a] - l[a] + 1);
-        if (e > PS__GRID_LIST / cells) {
+        if (e > PS_GRID_RUN_LIST / cells) {
             it->mode = 3;
             it->all = 1;
             return;
@@ -366,8 +400,9 @@ void ps__grid_begin_hashed(ps__grid_it *it, const int32_t *l, const int32_t *h) 
     it->mode = 2;
 }
 
-int ps__grid_next_other(ps__grid_it *it, uint32_t *a, uint32_t *b) {
-    const ps_grid *g = it->g;
+int ps_grid_runs_next_other(ps_grid_runs *it, uint32_t *a, uint32_t *b) {
+    if (!it || !a || !b) return 0;
+    const ps_grid_cells *g = it->g;
     if (it->mode == 2) {
         while (it->pos < it->nlist) {
             uint32_t k0 = it->list[it->pos++], k1 = k0 + 1;
@@ -397,12 +432,12 @@ int ps__grid_next_other(ps__grid_it *it, uint32_t *a, uint32_t *b) {
 /* ---- k nearest -------------------------------------------------------------------- */
 
 /* Order of candidates: distance, then id. */
-static int before(const ps_grid *g, ps_real da, uint64_t a, ps_real db, uint64_t b) {
+static int before(const ps_grid_cells *g, ps_real da, uint64_t a, ps_real db, uint64_t b) {
     return da < db || (da == db && g->id[a] < g->id[b]);
 }
 
 /* Max-heap of cell indices keyed by (d2 to p, id); d2 is recomputed (bit-identical). */
-static void sift_down(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m, size_t i) {
+static void sift_down(const ps_grid_cells *g, const ps_vec3 *p, uint64_t *h, size_t m, size_t i) {
     for (;;) {
         size_t l = 2 * i + 1, big = i;
         if (l >= m) return;
@@ -420,7 +455,7 @@ static void sift_down(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m,
     }
 }
 
-static void sift_up(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t i) {
+static void sift_up(const ps_grid_cells *g, const ps_vec3 *p, uint64_t *h, size_t i) {
     while (i > 0) {
         size_t up = (i - 1) / 2;
         if (!before(g, ps__d2(&g->x[h[up]], p), h[up], ps__d2(&g->x[h[i]], p), h[i])) return;
@@ -432,7 +467,7 @@ static void sift_up(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t i) {
 }
 
 /* In place: heap -> ascending. */
-static void heap_sort(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m) {
+static void heap_sort(const ps_grid_cells *g, const ps_vec3 *p, uint64_t *h, size_t m) {
     while (m > 1) {
         uint64_t t = h[0];
         h[0] = h[m - 1];
@@ -443,7 +478,7 @@ static void heap_sort(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m)
 }
 
 /* Offer candidate j (d2) to a heap of at most k entries. */
-static void offer(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t *m, size_t k,
+static void offer(const ps_grid_cells *g, const ps_vec3 *p, uint64_t *h, size_t *m, size_t k,
                   uint64_t j, ps_real d2) {
     if (*m < k) {
         h[*m] = j;
@@ -454,11 +489,11 @@ static void offer(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t *m, si
     }
 }
 
-size_t ps__grid_knn(const ps_grid *g, const ps_vec3 *p, size_t k, ps_real rmax, uint32_t skip,
+size_t ps_grid_cells_knn(const ps_grid_cells *g, const ps_vec3 *p, size_t k, ps_real rmax, uint32_t skip,
                     uint64_t *out) {
     /* a non-finite point has no nearest neighbours (and the widening loop below would
      * never end): it can come from a stage state the guard is about to refuse */
-    if (g->n == 0 || k == 0 || !ps__vec_finite(p)) return 0;
+    if (!g || !p || !out || g->n == 0 || k == 0 || !ps__vec_finite(p)) return 0;
     const ps_real rmax2 = rmax > 0 ? rmax * rmax : 0;
     ps_real rho = g->cell;
     if (rmax > 0 && rho > rmax) rho = rmax;
@@ -467,11 +502,11 @@ size_t ps__grid_knn(const ps_grid *g, const ps_vec3 *p, size_t k, ps_real rmax, 
         /* every particle with d2 <= rho^2 is among the visited ones; once the heap is
          * full with its worst within rho^2, no unvisited particle can do better */
         m = 0;
-        ps__grid_it it;
+        ps_grid_runs it;
         uint32_t a, b;
-        ps__grid_begin(&it, g, p, rho);
+        ps_grid_runs_begin(&it, g, p, rho);
         const int all = it.all;
-        while (ps__grid_next(&it, &a, &b))
+        while (ps_grid_runs_next(&it, &a, &b))
             for (uint32_t j = a; j < b; j++) {
                 if (j == skip) continue;
                 ps_real d2 = ps__d2(&g->x[j], p);
@@ -499,7 +534,7 @@ static ps_status check_query(const ps_grid *g, const ps_vec3 *point) {
 }
 
 /* Indices in h[0 .. m) (ascending) -> ids and distances. */
-static void emit(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m, ps_id *ids,
+static void emit(const ps_grid_cells *g, const ps_vec3 *p, uint64_t *h, size_t m, ps_id *ids,
                  ps_real *dist) {
     for (size_t i = 0; i < m; i++) {
         uint64_t j = h[i];
@@ -508,14 +543,14 @@ static void emit(const ps_grid *g, const ps_vec3 *p, uint64_t *h, size_t m, ps_i
     }
 }
 
-static size_t within(const ps_grid *g, const ps_vec3 *p, ps_real r, size_t cap, ps_id *ids,
+static size_t within(const ps_grid_cells *g, const ps_vec3 *p, ps_real r, size_t cap, ps_id *ids,
                      ps_real *dist) {
     const ps_real r2 = r * r;
     size_t total = 0, m = 0;
-    ps__grid_it it;
+    ps_grid_runs it;
     uint32_t a, b;
-    ps__grid_begin(&it, g, p, r);
-    while (ps__grid_next(&it, &a, &b))
+    ps_grid_runs_begin(&it, g, p, r);
+    while (ps_grid_runs_next(&it, &a, &b))
         for (uint32_t j = a; j < b; j++) {
             ps_real d2 = ps__d2(&g->x[j], p);
             if (!(d2 <= r2)) continue;
@@ -539,7 +574,9 @@ ps_status ps_grid_within(const ps_grid *g, const ps_vec3 *point, ps_real radius,
     if (!radius_ok(radius))
         return ps__fail(g->w, PS_ERR_INVALID_ARG,
                         "grid query: radius must be finite and in [1e-15, 1e15], got %g", PS_RV(radius));
-    *total = within(g, point, radius, cap, ids, dist);
+    ps_grid_cells c;
+    ps_grid_cells_of(g, &c);
+    *total = within(&c, point, radius, cap, ids, dist);
     return PS_OK;
 }
 
@@ -553,14 +590,16 @@ ps_status ps_grid_nearest(const ps_grid *g, const ps_vec3 *point, size_t k, ps_r
     if (!(max_radius == 0) && !radius_ok(max_radius))
         return ps__fail(g->w, PS_ERR_INVALID_ARG, "grid query: max_radius must be 0 (none) or "
                         "finite in [1e-15, 1e15], got %g", PS_RV(max_radius));
-    size_t m = ps__grid_knn(g, point, k, max_radius, 0xFFFFFFFFu, ids);
-    emit(g, point, ids, m, ids, dist);
+    ps_grid_cells c;
+    ps_grid_cells_of(g, &c);
+    size_t m = ps_grid_cells_knn(&c, point, k, max_radius, 0xFFFFFFFFu, ids);
+    emit(&c, point, ids, m, ids, dist);
     *found = m;
     return PS_OK;
 }
 
 /* Particles a k-nearest query can return: finite ones within rmax (rmax 0: all). */
-static size_t candidates(const ps_grid *g, const ps_vec3 *p, ps_real rmax) {
+static size_t candidates(const ps_grid_cells *g, const ps_vec3 *p, ps_real rmax) {
     size_t c = 0;
     if (rmax > 0) return within(g, p, rmax, 0, NULL, NULL);
     for (size_t j = 0; j < g->n; j++) {
@@ -585,11 +624,14 @@ ps_status ps_world_neighbors(ps_world *w, size_t n, const ps_vec3 *points, ps_re
     for (size_t i = 0; i < n; i++)
         if (!ps__vec_finite(&points[i]))
             return ps__fail(w, PS_ERR_INVALID_ARG, "neighbors: point %zu is not finite", i);
-    ps_grid *g;
-    ps_status st = ps_grid_create(w, w->count ? w->count : 1, 0, &g);
+    ps_grid *grid;
+    ps_status st = ps_grid_create(w, w->count ? w->count : 1, 0, &grid);
     if (st != PS_OK) return st;
-    build(g, W_X(w), W_V(w), W_GROUPS(w), W_ID(w), w->count, group, radius,
+    build(grid, W_X(w), W_V(w), W_GROUPS(w), W_ID(w), w->count, group, radius,
           (uint32_t)(k ? k : 8));
+    ps_grid_cells cells;
+    ps_grid_cells_of(grid, &cells);
+    const ps_grid_cells *g = &cells;
     size_t off = 0;
     for (size_t i = 0; i < n; i++) {
         offsets[i] = off;
@@ -606,13 +648,13 @@ ps_status ps_world_neighbors(ps_world *w, size_t n, const ps_vec3 *points, ps_re
             }
             got = want;
             if (want && want <= room) {
-                got = ps__grid_knn(g, p, want, radius, 0xFFFFFFFFu, ids + off);
+                got = ps_grid_cells_knn(g, p, want, radius, 0xFFFFFFFFu, ids + off);
                 emit(g, p, ids + off, got, ids + off, dist ? dist + off : NULL);
             }
         }
         off += got;
     }
     offsets[n] = off;
-    ps_grid_destroy(g);
+    ps_grid_destroy(grid);
     return PS_OK;
 }

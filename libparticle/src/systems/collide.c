@@ -55,11 +55,11 @@ ps_box_def ps_box_def_default(void) {
 
 static ps_status check_response(ps_real kr, ps_real kf, char *msg, size_t n) {
     if (!(kr >= 0 && kr <= 1)) {
-        ps__format(msg, n, "restitution must be in [0, 1], got %g", PS_RV(kr));
+        ps_format(msg, n, "restitution must be in [0, 1], got %g", PS_RV(kr));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(kf) || !(kf >= 0)) {
-        ps__format(msg, n, "friction must be finite and >= 0, got %g", PS_RV(kf));
+        ps_format(msg, n, "friction must be finite and >= 0, got %g", PS_RV(kf));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -67,13 +67,13 @@ static ps_status check_response(ps_real kr, ps_real kf, char *msg, size_t n) {
 
 static ps_status validate_plane(const void *def, char *msg, size_t n) {
     const ps_plane_def *d = (const ps_plane_def *)def;
-    if (!ps__vec_finite(&d->normal) || (d->normal.x == 0 && d->normal.y == 0 && d->normal.z == 0)) {
-        ps__format(msg, n, "normal must be finite and non-zero, got (%g, %g, %g)",
-                   PS_RV(d->normal.x), PS_RV(d->normal.y), PS_RV(d->normal.z));
+    if (!ps_vec_finite(&d->normal) || (d->normal.x == 0 && d->normal.y == 0 && d->normal.z == 0)) {
+        ps_format(msg, n, "normal must be finite and non-zero, got (%g, %g, %g)",
+                  PS_RV(d->normal.x), PS_RV(d->normal.y), PS_RV(d->normal.z));
         return PS_ERR_INVALID_ARG;
     }
-    if (!ps__vec_finite(&d->point)) {
-        ps__format(msg, n, "point must be finite");
+    if (!ps_vec_finite(&d->point)) {
+        ps_format(msg, n, "point must be finite");
         return PS_ERR_INVALID_ARG;
     }
     return check_response(d->restitution, d->friction, msg, n);
@@ -82,16 +82,16 @@ static ps_status validate_plane(const void *def, char *msg, size_t n) {
 #ifndef PS_COLLIDE_PLANES_ONLY
 static ps_status validate_sphere(const void *def, char *msg, size_t n) {
     const ps_sphere_def *d = (const ps_sphere_def *)def;
-    if (!ps__vec_finite(&d->center)) {
-        ps__format(msg, n, "center must be finite");
+    if (!ps_vec_finite(&d->center)) {
+        ps_format(msg, n, "center must be finite");
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->radius) || !(d->radius > 0)) {
-        ps__format(msg, n, "radius must be finite and > 0, got %g", PS_RV(d->radius));
+        ps_format(msg, n, "radius must be finite and > 0, got %g", PS_RV(d->radius));
         return PS_ERR_INVALID_ARG;
     }
     if (d->inside != 0 && d->inside != 1) {
-        ps__format(msg, n, "inside must be 0 or 1, got %d", d->inside);
+        ps_format(msg, n, "inside must be 0 or 1, got %d", d->inside);
         return PS_ERR_INVALID_ARG;
     }
     return check_response(d->restitution, d->friction, msg, n);
@@ -99,18 +99,18 @@ static ps_status validate_sphere(const void *def, char *msg, size_t n) {
 
 static ps_status validate_box(const void *def, char *msg, size_t n) {
     const ps_box_def *d = (const ps_box_def *)def;
-    if (!ps__vec_finite(&d->lo) || !ps__vec_finite(&d->hi)) {
-        ps__format(msg, n, "lo and hi must be finite");
+    if (!ps_vec_finite(&d->lo) || !ps_vec_finite(&d->hi)) {
+        ps_format(msg, n, "lo and hi must be finite");
         return PS_ERR_INVALID_ARG;
     }
     if (!(d->lo.x < d->hi.x && d->lo.y < d->hi.y && d->lo.z < d->hi.z)) {
-        ps__format(msg, n, "box is empty: need lo < hi on every axis, got lo (%g, %g, %g) hi "
-                   "(%g, %g, %g)", PS_RV(d->lo.x), PS_RV(d->lo.y), PS_RV(d->lo.z),
-                   PS_RV(d->hi.x), PS_RV(d->hi.y), PS_RV(d->hi.z));
+        ps_format(msg, n, "box is empty: need lo < hi on every axis, got lo (%g, %g, %g) hi "
+                  "(%g, %g, %g)", PS_RV(d->lo.x), PS_RV(d->lo.y), PS_RV(d->lo.z),
+                  PS_RV(d->hi.x), PS_RV(d->hi.y), PS_RV(d->hi.z));
         return PS_ERR_INVALID_ARG;
     }
     if (d->inside != 0 && d->inside != 1) {
-        ps__format(msg, n, "inside must be 0 or 1, got %d", d->inside);
+        ps_format(msg, n, "inside must be 0 or 1, got %d", d->inside);
         return PS_ERR_INVALID_ARG;
     }
     return check_response(d->restitution, d->friction, msg, n);
@@ -120,8 +120,8 @@ static ps_status validate_box(const void *def, char *msg, size_t n) {
  * builds) but refuse every def, so no such system is ever made. */
 static ps_status validate_compiled_out(const void *def, char *msg, size_t n) {
     (void)def;
-    ps__format(msg, n, "spheres and boxes are compiled out of this build "
-               "(PS_COLLIDE_PLANES_ONLY: planes only)");
+    ps_format(msg, n, "spheres and boxes are compiled out of this build "
+              "(PS_COLLIDE_PLANES_ONLY: planes only)");
     return PS_ERR_UNSUPPORTED;
 }
 #define validate_sphere validate_compiled_out
@@ -287,25 +287,28 @@ void ps__coll_sphere_normal(const ps__coll *c, const ps_vec3 *x, ps_vec3 *nrm) {
 
 static size_t collider_count(const ps_world *w) {
     size_t n = 0;
-    for (size_t i = 0; i < w->nsystems; i++)
-        if (ps__is_collider_class(w->order[i]->cls)) n++;
+    const size_t ns = ps_world_system_count(w);
+    for (size_t i = 0; i < ns; i++)
+        if (ps__is_collider_class(ps_system_class_of(ps_world_system_at((ps_world *)w, i)))) n++;
     return n;
 }
 
 static ps_status create(ps_system *s, ps_world *w) {
+    const char *name = ps_system_class_of(s)->name;
+    (void)name; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
     if (collider_count(w) >= MAX_COLLIDERS)
-        return ps__fail(w, PS_ERR_CAPACITY, "%s: a world holds at most %d colliders",
-                        s->cls->name, MAX_COLLIDERS);
+        return ps_fail(w, PS_ERR_CAPACITY, "%s: a world holds at most %d colliders",
+                       name, MAX_COLLIDERS);
     int idx[4];
     /* arena worlds: check the room first, so that a refusal leaves nothing behind */
-    if (w->arena) {
-        size_t need = ps__align_up(sizeof(ps__coll), 64) + 64;
+    if (ps_world_has_arena(w)) {
+        size_t need = ps_align_up(sizeof(ps__coll), 64) + 64;
         for (int k = 0; k < 4; k++)
             if (ps_world_find_column(w, column_name[k], &idx[k]) != PS_OK)
-                need += ps__align_up(w->cap * column_size[k], 64);
-        if (w->arena_used > w->arena_size || need > w->arena_size - w->arena_used)
-            return ps__fail(w, PS_ERR_CAPACITY, "%s: the arena is full (reserve "
-                            "ps_collide_arena_bytes() in def.arena_extra)", s->cls->name);
+                need += ps_align_up(ps_world_capacity(w) * column_size[k], 64);
+        if (need > ps_world_arena_free(w))
+            return ps_fail(w, PS_ERR_CAPACITY, "%s: the arena is full (reserve "
+                           "ps_collide_arena_bytes() in def.arena_extra)", name);
     }
     for (int k = 0; k < 4; k++) {
         ps_status st = ps_world_add_column(w, column_name[k], column_size[k], &idx[k]);
@@ -313,8 +316,8 @@ static ps_status create(ps_system *s, ps_world *w) {
     }
     ps__coll *c = (ps__coll *)ps_world_alloc(w, sizeof(ps__coll), 64);
     if (!c)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM, "%s: no memory for its state",
-                        s->cls->name);
+        return ps_fail(w, ps_world_out_of_memory(w), "%s: no memory for its state",
+                       name);
     memset(c, 0, sizeof *c);
     c->col_x0 = idx[0];
     c->col_v0 = idx[1];
@@ -357,14 +360,14 @@ ps_status ps_collider_set_log(ps_system *s, size_t capacity) {
     if (!c) return PS_ERR_INVALID_ARG;
     ps_world *w = ps_system_world(s);
     if (capacity > PS_COLLIDE_LOG_MAX)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: log capacity %zu is above %u", s->cls->name,
-                        capacity, (unsigned)PS_COLLIDE_LOG_MAX);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: log capacity %zu is above %u", ps_system_class_of(s)->name,
+                       capacity, (unsigned)PS_COLLIDE_LOG_MAX);
     ps_impact *fresh = NULL;
     if (capacity) {
         fresh = (ps_impact *)ps_world_alloc(w, capacity * sizeof(ps_impact), 64);
         if (!fresh)
-            return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                            "%s: no memory for a log of %zu impacts", s->cls->name, capacity);
+            return ps_fail(w, ps_world_out_of_memory(w),
+                           "%s: no memory for a log of %zu impacts", ps_system_class_of(s)->name, capacity);
     }
     if (c->log) ps_world_free(w, c->log, c->log_cap * sizeof(ps_impact));
     c->log = fresh;
@@ -381,9 +384,9 @@ const ps_impact *ps_collider_log(const ps_system *s, size_t *count) {
 
 size_t ps_collide_arena_bytes(size_t capacity, size_t colliders, size_t log_entries) {
     size_t b = 0;
-    for (int k = 0; k < 4; k++) b += ps__align_up(capacity * column_size[k], 64);
-    b += colliders * (ps__align_up(sizeof(ps__coll), 64) + 64);
-    b += ps__align_up(log_entries * sizeof(ps_impact), 64) + 64;
+    for (int k = 0; k < 4; k++) b += ps_align_up(capacity * column_size[k], 64);
+    b += colliders * (ps_align_up(sizeof(ps__coll), 64) + 64);
+    b += ps_align_up(log_entries * sizeof(ps_impact), 64) + 64;
     return b;
 }
 
@@ -418,13 +421,13 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     uint64_t cap = ps_read_u64(in), n = ps_read_u64(in);
     if (in->error || version != COLLIDE_SNAPSHOT_VERSION || cap > PS_COLLIDE_LOG_MAX || n > cap) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "%s: bad collider record in the snapshot", s->cls->name);
+        return ps_fail(w, PS_ERR_CORRUPT, "%s: bad collider record in the snapshot", ps_system_class_of(s)->name);
     }
     /* the entries must be there before anything is allocated for them */
     size_t entry = 8 + 2 * sizeof(ps_real);
     if ((size_t)n > (in->len - in->pos) / entry) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "%s: truncated impact log", s->cls->name);
+        return ps_fail(w, PS_ERR_CORRUPT, "%s: truncated impact log", ps_system_class_of(s)->name);
     }
     ps_status st = ps_collider_set_log(s, (size_t)cap);
     if (st != PS_OK) return st;
@@ -435,7 +438,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
         e->speed = ps_read_real(in);
         if (!PS_ISFINITE(e->time) || !PS_ISFINITE(e->speed)) in->error = 1;
     }
-    if (in->error) return ps__fail(w, PS_ERR_CORRUPT, "%s: bad impact log", s->cls->name);
+    if (in->error) return ps_fail(w, PS_ERR_CORRUPT, "%s: bad impact log", ps_system_class_of(s)->name);
     c->log_n = (size_t)n;
     c->impacts = impacts;
     c->touching = touching;
@@ -453,7 +456,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
 #define COLLIDER_CLASS(NAME, DEF, VALIDATE)                                               \
     {                                                                                     \
         .name = NAME, .phase = PS_PHASE_COLLIDE,                                          \
-        .flags = PS_SYSTEM_LOCAL | PS__SYSTEM_SEES_FOLDED, /* collide_contact.c */        \
+        .flags = PS_SYSTEM_LOCAL,        \
         .params_size = sizeof(DEF), .validate = VALIDATE, .create = create,               \
         .destroy = destroy, .apply = ps__collide_apply, .run = ps__collide_run,           \
         .on_params = on_params, COLLIDER_SNAPSHOT_HOOKS .begin = ps__collide_begin,       \

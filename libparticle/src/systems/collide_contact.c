@@ -82,32 +82,42 @@ typedef struct event {
 } event;
 
 static ps_system *leader(const ps_world *w) {
-    for (size_t k = 0; k < w->plan.nforce; k++)
-        if (ps__is_collider_class(w->plan.force[k]->cls)) return w->plan.force[k];
+    size_t nf;
+    ps_system *const *f = ps_world_step_forces(w, &nf);
+    for (size_t k = 0; k < nf; k++)
+        if (ps__is_collider_class(ps_system_class_of(f[k]))) return f[k];
     return NULL;
 }
 
-static unsigned slot_of(const ps_world *w, const ps_system *s) {
-    return (unsigned)(s - w->systems);
-}
+static unsigned slot_of(const ps_system *s) { return (unsigned)ps_system_slot(s); }
 
 static void gather(cctx *c, ps_world *w, ps_real t, ps_real h) {
     c->w = w;
     c->n = 0;
     c->any_group = 0;
     c->only_colliders = 1;
-    for (size_t k = 0; k < w->plan.nforce; k++) {
-        ps_system *s = w->plan.force[k];
-        if (!ps__is_collider_class(s->cls)) {
+    size_t nf;
+    ps_system *const *fs = ps_world_step_forces(w, &nf);
+    for (size_t k = 0; k < nf; k++) {
+        ps_system *s = fs[k];
+        if (!ps__is_collider_class(ps_system_class_of(s))) {
             c->only_colliders = 0;
             continue;
         }
         if (c->n >= MAX_LIST) continue;
         c->sys[c->n] = s;
-        c->cl[c->n] = (ps__coll *)s->state;
-        c->any_group |= s->group;
+        c->cl[c->n] = (ps__coll *)ps_system_state(s);
+        c->grp[c->n] = ps_system_group(s);
+#ifndef PS_NO_FAST_PATHS
+        c->seq[c->n] = ps_system_seq(s); /* what the far marks were made with */
+#endif
+        c->any_group |= c->grp[c->n];
         c->n++;
     }
+    c->X = ps_world_positions(w);
+    c->V = ps_world_velocities(w);
+    c->IM = ps_world_inv_masses(w);
+    c->G = ps_world_groups(w);
     const ps__coll *f = c->cl[0];
     c->x0 = (ps_vec3 *)ps_world_column(w, f->col_x0);
     c->v0 = (ps_vec3 *)ps_world_column(w, f->col_v0);
@@ -117,7 +127,7 @@ static void gather(cctx *c, ps_world *w, ps_real t, ps_real h) {
     c->h = h;
     c->tol = PS_COLLIDE_TOL;
     c->vtol = PS_COLLIDE_TOL / h;
-    c->exact = w->plan.local && !w->integ->whole_state;
+    c->exact = ps_world_rows_independent(w);
     c->fused = 0;
     c->far_ok = 0;
     c->sx = c->sv = NULL;
@@ -125,8 +135,8 @@ static void gather(cctx *c, ps_world *w, ps_real t, ps_real h) {
 }
 
 static const ps__coll *coll_at(const ps_world *w, unsigned slot) {
-    const ps_system *s = &w->systems[slot];
-    return ps__is_collider_class(s->cls) ? (const ps__coll *)s->state : NULL;
+    const ps_system *s = ps_world_system_in_slot(w, slot);
+    return ps__is_collider_class(ps_system_class_of(s)) ? (const ps__coll *)ps_system_state(s) : NULL;
 }
 
 static void vzero(ps_vec3 *v) { v->x = v->y = v->z = 0; }
@@ -140,7 +150,7 @@ static unsigned decide(const cctx *c, const ps_vec3 *x, const ps_vec3 *v, uint32
     unsigned n = 0, behind = 0;
     ps_vec3 nr[CONTACT_MAX];
     for (size_t i = 0; i < c->n; i++) {
-        if (!(groups & c->sys[i]->group)) continue;
+        if (!(groups & c->grp[i])) continue;
         if (n >= CONTACT_MAX) { /* surfaces left unexamined: assume one is behind */
             behind = TOUCH_BEHIND;
             break;
@@ -195,7 +205,7 @@ static unsigned decide(const cctx *c, const ps_vec3 *x, const ps_vec3 *v, uint32
                 if (!(d >= 0)) behind = TOUCH_BEHIND;
                 continue;
             }
-            rec->slot[n] = (uint8_t)slot_of(c->w, c->sys[i]);
+            rec->slot[n] = (uint8_t)slot_of(c->sys[i]);
             rec->face[n] = (uint8_t)face;
             nr[n] = N;
             n++;
@@ -282,9 +292,9 @@ static int contact_force(const ps_world *w, unsigned touch, const ps__contact *r
  * their touch bytes (0: no row of them touches anything). */
 static unsigned decide_rows(cctx *c, size_t r0, size_t n) {
     ps_world *w = c->w;
-    const ps_vec3 *x = W_X(w), *v = W_V(w);
-    const ps_real *im = W_IM(w);
-    const uint32_t *g = W_GROUPS(w);
+    const ps_vec3 *x = c->X, *v = c->V;
+    const ps_real *im = c->IM;
+    const uint32_t *g = c->G;
     unsigned any = 0;
     for (size_t r = r0; r < r0 + n; r++) {
         unsigned tb = 0;
@@ -296,7 +306,7 @@ static unsigned decide_rows(cctx *c, size_t r0, size_t n) {
             unsigned sl = c->rec[r].slot[j];
             int seen = 0;
             for (unsigned q = 0; q < j; q++) seen |= c->rec[r].slot[q] == sl;
-            if (!seen) ((ps__coll *)w->systems[sl].state)->touching++;
+            if (!seen) ((ps__coll *)(uintptr_t)coll_at(w, sl))->touching++;
         }
     }
     return any;
@@ -434,10 +444,10 @@ static int all_bytes(const uint8_t *t, size_t n, uint8_t byte) {
 static int chunk_quiet_end(cctx *c, size_t r0, size_t n) {
     if (c->chunk_touch) return 0;
     ps_vec3 lo, hi, slo, shi;
-    const size_t count = c->w->count, next = r0 + n;
+    const size_t count = ps_world_count(c->w), next = r0 + n;
     const size_t m = next < count ? (count - next < PS_CHUNK ? count - next : PS_CHUNK) : 0;
-    bbox_pf(W_X(c->w) + r0, n, &lo, &hi, (const char *)(W_X(c->w) + next),
-            (const char *)(W_V(c->w) + next), m * sizeof(ps_vec3));
+    bbox_pf(c->X + r0, n, &lo, &hi, (const char *)(c->X + next),
+            (const char *)(c->V + next), m * sizeof(ps_vec3));
     int start_box = 0, far = 1;
     for (size_t i = 0; i < c->n; i++) {
         const ps__coll *cl = c->cl[i];
@@ -462,13 +472,12 @@ static int chunk_quiet_end(cctx *c, size_t r0, size_t n) {
 /* Fused (step.c's chunk loop): before the integrator advances rows [row0, row0 + n). */
 static ps_status chunk_pre(void *ctx, size_t row0, size_t n, const ps_vec3 *sx,
                            const ps_vec3 *sv, int *lin_only) {
-    cctx *c = &((ps__coll *)((ps_system *)ctx)->state)->cx;
-    ps_world *w = c->w;
+    cctx *c = &((ps__coll *)ctx)->cx;
     if (!sx) {
         /* s_n of the chunk, in the first rows of the x0/v0 columns (in cache after the
          * first chunk); n <= count <= the columns' capacity */
-        memcpy(c->x0, W_X(w) + row0, n * sizeof(ps_vec3));
-        memcpy(c->v0, W_V(w) + row0, n * sizeof(ps_vec3));
+        memcpy(c->x0, c->X + row0, n * sizeof(ps_vec3));
+        memcpy(c->v0, c->V + row0, n * sizeof(ps_vec3));
         sx = c->x0;
         sv = c->v0;
     }
@@ -499,7 +508,7 @@ static ps_status chunk_pre(void *ctx, size_t row0, size_t n, const ps_vec3 *sx,
 
 /* Fused: after the integrator advanced rows [row0, row0 + n). */
 static ps_status chunk_post(void *ctx, size_t row0, size_t n) {
-    cctx *c = &((ps__coll *)((ps_system *)ctx)->state)->cx;
+    cctx *c = &((ps__coll *)ctx)->cx;
 #ifndef PS_NO_FAST_PATHS
     if (chunk_quiet_end(c, row0, n)) return PS_OK;
 #endif
@@ -523,14 +532,14 @@ static void far_geometry(const ps__coll *cl, ps_real *g) {
 static int far_marks_hold(const ps__coll *lc, const cctx *c, int first) {
     const ps_world *w = c->w;
     if (!lc->far_set || lc->far_n != c->n) return 0;
-    if (first ? lc->far_steps + 1 != w->steps
-              : lc->far_steps != w->steps || lc->far_sub + 1 != lc->sub)
+    if (first ? lc->far_steps + 1 != ps_world_steps(w)
+              : lc->far_steps != ps_world_steps(w) || lc->far_sub + 1 != lc->sub)
         return 0;
     for (size_t i = 0; i < c->n; i++) {
         const ps__coll *cl = c->cl[i];
         ps_real g[13];
         far_geometry(cl, g);
-        if (c->sys[i]->seq != lc->far_seq[i] || cl->far_kind != cl->kind ||
+        if (c->seq[i] != lc->far_seq[i] || cl->far_kind != cl->kind ||
             cl->far_inside != cl->inside)
             return 0;
         for (int k = 0; k < 13; k++)
@@ -542,12 +551,12 @@ static int far_marks_hold(const ps__coll *lc, const cctx *c, int first) {
 /* After a fused sub-step: what the marks were computed against. */
 static void far_marks_set(ps__coll *lc, const cctx *c) {
     lc->far_set = 1;
-    lc->far_steps = c->w->steps;
+    lc->far_steps = ps_world_steps(c->w);
     lc->far_sub = lc->sub;
     lc->far_n = c->n;
     for (size_t i = 0; i < c->n; i++) {
         ps__coll *cl = c->cl[i];
-        lc->far_seq[i] = c->sys[i]->seq;
+        lc->far_seq[i] = c->seq[i];
         cl->far_kind = cl->kind;
         cl->far_inside = cl->inside;
         far_geometry(cl, cl->far_geo);
@@ -557,17 +566,17 @@ static void far_marks_set(ps__coll *lc, const cctx *c) {
 
 ps_status ps__collide_begin(ps_system *s, ps_world *w, ps_real t, ps_real h) {
     if (s != leader(w)) return PS_OK;
-    ps__coll *lc = (ps__coll *)s->state;
+    ps__coll *lc = (ps__coll *)ps_system_state(s);
     cctx *c = &lc->cx;
     gather(c, w, t, h);
-    int first = t == w->time; /* the first sub-step of a step: a new record */
+    int first = t == ps_world_time(w); /* the first sub-step of a step: a new record */
     lc->sub = first ? 0 : lc->sub + 1;
     for (size_t i = 0; i < c->n; i++) {
         ps__coll *cl = c->cl[i];
         if (first) cl->impacts = cl->iterations = cl->dropped = cl->log_n = 0;
         cl->touching = 0;
     }
-    const size_t count = w->count;
+    const size_t count = ps_world_count(w);
 #ifndef PS_NO_FAST_PATHS
     int far_ok = far_marks_hold(lc, c, first);
     lc->far_set = 0; /* until this sub-step has marked the rows again */
@@ -579,13 +588,10 @@ ps_status ps__collide_begin(ps_system *s, ps_world *w, ps_real t, ps_real h) {
         /* the step advances the rows chunk by chunk: the work joins its chunk loop */
         c->fused = 1;
         c->far_ok = far_ok;
-        w->plan.chunk_pre = chunk_pre;
-        w->plan.chunk_post = chunk_post;
-        w->plan.chunk_ctx = s;
-        return PS_OK;
+        return ps_world_set_chunk_hooks(w, chunk_pre, chunk_post, lc);
     }
-    memcpy(c->x0, W_X(w), count * sizeof(ps_vec3));
-    memcpy(c->v0, W_V(w), count * sizeof(ps_vec3));
+    memcpy(c->x0, c->X, count * sizeof(ps_vec3));
+    memcpy(c->v0, c->V, count * sizeof(ps_vec3));
     (void)decide_rows(c, 0, count);
     return PS_OK;
 }
@@ -605,10 +611,10 @@ static inline ps_vec3 lin_force(const ps_linear *L, ps_real m, ps_real k, const 
 ps_status ps__collide_apply(ps_system *s, const ps_eval *e) {
     ps_world *w = e->world;
     if (s != leader(w)) return PS_OK;
-    const ps__coll *c = (const ps__coll *)s->state;
+    const ps__coll *c = (const ps__coll *)ps_system_state(s);
     uint8_t *touch = (uint8_t *)ps_world_column(w, c->col_touch) + e->row0;
     const ps__contact *rec = (const ps__contact *)ps_world_column(w, c->col_rec) + e->row0;
-    const ps_linear *L = &w->plan.lin;
+    const ps_linear *L = e->folded;
     const int fold = L->accel.x != 0 || L->accel.y != 0 || L->accel.z != 0 ||
                      L->force.x != 0 || L->force.y != 0 || L->force.z != 0 || L->damping != 0;
     for (size_t i = 0; i < e->n; i++) {
@@ -656,7 +662,7 @@ static ps_status path(const cctx *c, size_t row, const seg *g, ps_real tau, ps_v
     if (c->exact) {
         *x = g->xs;
         *v = g->vs;
-        return ps__integrate_rows(c->w, row, 1, x, v, g->ts, dt, lin_only(c, row));
+        return ps_world_integrate_rows(c->w, row, 1, x, v, g->ts, dt, lin_only(c, row));
     }
     if (g->hermite) {
         /* cubic Hermite on [0, 1] through (xs, vs dt) and (xe, ve dt) */
@@ -773,9 +779,9 @@ static ps_status find_event(const cctx *c, size_t row, const seg *g, unsigned tb
     best->kind = EV_NONE;
     best->tau = 2;
     for (size_t i = 0; i < c->n; i++) {
-        if (!(groups & c->sys[i]->group)) continue;
+        if (!(groups & c->grp[i])) continue;
         const ps__coll *cl = c->cl[i];
-        unsigned slot = slot_of(c->w, c->sys[i]);
+        unsigned slot = slot_of(c->sys[i]);
         for (int k = 0; k < cl->nsurf; k++) {
             if (touching(tb, rec, slot, cl->nsurf > 1 ? k : -1)) continue;
             event ev;
@@ -859,14 +865,14 @@ static void hold_contacts(const cctx *c, unsigned tb, const ps__contact *rec, ps
  * then the end state. */
 static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const ps_vec3 *v0) {
     ps_world *w = c->w;
-    const uint32_t groups = W_GROUPS(w)[r];
+    const uint32_t groups = c->G[r];
     ps__contact *rec = &c->rec[r];
     unsigned tb = c->touch[r] & (TOUCH_COUNT | TOUCH_STATIC);
     seg g;
     g.xs = *x0;
     g.vs = *v0;
-    g.xe = W_X(w)[r];
-    g.ve = W_V(w)[r];
+    g.xe = c->X[r];
+    g.ve = c->V[r];
     vzero(&g.a);
     g.ts = t;
     g.dt = c->h;
@@ -896,7 +902,7 @@ static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const 
             if (2 * u <= -ps__dot(&abar, &N) * c->h) ps__axpy(&vc, -ps__dot(&vc, &N), &N);
             cl->impacts++;
             cl->iterations += ev.iters;
-            log_impact(cl, W_ID(w)[r], g.ts + ev.tau * g.dt, vn < 0 ? -vn : 0);
+            log_impact(cl, ps_world_ids(w)[r], g.ts + ev.tau * g.dt, vn < 0 ? -vn : 0);
         } else {
             ps__axpy(&vc, -ps__dot(&vc, &rec->dir), &rec->dir);
         }
@@ -917,7 +923,7 @@ static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const 
         g.xe = xc;
         g.ve = vc;
         if (c->exact) {
-            st = ps__integrate_rows(w, r, 1, &g.xe, &g.ve, g.ts, g.dt, lin_only(c, r));
+            st = ps_world_integrate_rows(w, r, 1, &g.xe, &g.ve, g.ts, g.dt, lin_only(c, r));
             if (st != PS_OK) return st;
             /* held at rest all along (static, no force): exactly where it was, as with a
              * zero force (the folded forces leave a rounding residue: see the top) */
@@ -948,8 +954,8 @@ static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const 
         }
     }
     hold_contacts(c, tb, rec, &g.xe, &g.ve, 1);
-    W_X(w)[r] = g.xe;
-    W_V(w)[r] = g.ve;
+    c->X[r] = g.xe;
+    c->V[r] = g.ve;
     return PS_OK;
 }
 
@@ -960,11 +966,11 @@ static ps_status resolve(cctx *c, size_t r, ps_real t, const ps_vec3 *x0, const 
  * particle that touches nothing and needs nothing: *far = 1 if it ends farther than the
  * touching distance from every surface (of any group), else 0; otherwise *far = -1. */
 static int needs_resolve(const cctx *c, size_t r, uint32_t groups, const ps_vec3 *x0, int *far) {
-    const ps_vec3 *x = &W_X(c->w)[r];
+    const ps_vec3 *x = &c->X[r];
     const unsigned tb = c->touch[r] & (TOUCH_COUNT | TOUCH_STATIC);
     *far = -1;
     if (tb) {
-        const ps_vec3 *v = &W_V(c->w)[r];
+        const ps_vec3 *v = &c->V[r];
         if (!((tb & TOUCH_STATIC) && v->x == 0 && v->y == 0 && v->z == 0 && x->x == x0->x &&
               x->y == x0->y && x->z == x0->z))
             return 1;
@@ -977,7 +983,7 @@ static int needs_resolve(const cctx *c, size_t r, uint32_t groups, const ps_vec3
         const ps__coll *cl = c->cl[i];
         const ps_real d = ps__coll_dmin(cl, x);
         f &= d > c->tol;
-        if (!(groups & c->sys[i]->group)) continue;
+        if (!(groups & c->grp[i])) continue;
         if (d < 0) return 1;
         ps_real tm;
         if (cl->tunnel && segment_hits(cl, x0, x, &tm)) return 1;
@@ -990,10 +996,9 @@ static int needs_resolve(const cctx *c, size_t r, uint32_t groups, const ps_vec3
  * r0 + i. */
 static ps_status resolve_rows(cctx *c, size_t r0, size_t n, const ps_vec3 *sx,
                               const ps_vec3 *sv) {
-    ps_world *w = c->w;
-    ps_vec3 *x = W_X(w), *v = W_V(w);
-    const ps_real *im = W_IM(w);
-    const uint32_t *g = W_GROUPS(w);
+    ps_vec3 *x = c->X, *v = c->V;
+    const ps_real *im = c->IM;
+    const uint32_t *g = c->G;
     for (size_t i = 0; i < n; i++) {
         const size_t r = r0 + i;
         int far = -1;
@@ -1030,7 +1035,7 @@ ps_status ps__collide_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
     (void)t;
     (void)h;
     if (s != leader(w)) return PS_OK;
-    ps__coll *lc = (ps__coll *)s->state;
+    ps__coll *lc = (ps__coll *)ps_system_state(s);
     cctx *c = &lc->cx;
     if (c->fused) { /* done in the step's chunk loop, which marked the rows */
 #ifndef PS_NO_FAST_PATHS
@@ -1038,8 +1043,7 @@ ps_status ps__collide_run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
 #endif
         return PS_OK;
     }
-    if (w->count == 0) return PS_OK;
-    return resolve_rows(c, 0, w->count, c->x0, c->v0);
+    return resolve_rows(c, 0, ps_world_count(w), c->x0, c->v0); /* (no row: nothing) */
 }
 
 #else

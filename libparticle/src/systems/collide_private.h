@@ -3,7 +3,8 @@
 #ifndef PS_COLLIDE_PRIVATE_H
 #define PS_COLLIDE_PRIVATE_H
 
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 #include "particle/collide.h"
 
 enum { COLL_PLANE = 0, COLL_SPHERE = 1, COLL_BOX = 2 };
@@ -19,7 +20,12 @@ typedef struct ps__cctx {
     size_t n;
     ps_system *sys[PS__COLL_LIST];
     struct ps__coll *cl[PS__COLL_LIST];
+    uint32_t grp[PS__COLL_LIST]; /* their groups and sequence numbers */
+    uint32_t seq[PS__COLL_LIST];
     uint32_t any_group;   /* union of the colliders' groups */
+    ps_vec3 *X, *V;       /* the world's columns (they do not move inside a step) */
+    const ps_real *IM;
+    const uint32_t *G;
     ps_vec3 *x0, *v0;     /* the "collide.x0/v0" columns */
     uint8_t *touch;
     struct ps__contact *rec;

@@ -13,8 +13,8 @@
  * Memory: create() takes the grid (positions and velocities in cell order) from the
  * world; apply() allocates only when a heap world's capacity grew (the grid grows). */
 #ifndef PS_NO_CONTACTS
-#include "../spatial/grid.h"
-#include "particle/contacts.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifdef PS_FLOAT
 #define CT_LOG logf
@@ -43,28 +43,28 @@ ps_contacts_def ps_contacts_def_default(void) {
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_contacts_def *d = (const ps_contacts_def *)def;
     if (!PS_ISFINITE(d->restitution) || !(d->restitution > 0) || !(d->restitution <= 1)) {
-        ps__format(msg, n, "restitution must be in (0, 1], got %g", PS_RV(d->restitution));
+        ps_format(msg, n, "restitution must be in (0, 1], got %g", PS_RV(d->restitution));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->friction) || !(d->friction >= 0)) {
-        ps__format(msg, n, "friction must be finite and >= 0, got %g", PS_RV(d->friction));
+        ps_format(msg, n, "friction must be finite and >= 0, got %g", PS_RV(d->friction));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->stiffness) || !(d->stiffness >= 0)) {
-        ps__format(msg, n, "stiffness must be finite and >= 0 (0: chosen), got %g",
-                   PS_RV(d->stiffness));
+        ps_format(msg, n, "stiffness must be finite and >= 0 (0: chosen), got %g",
+                  PS_RV(d->stiffness));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->speed) || !(d->speed > 0)) {
-        ps__format(msg, n, "speed must be finite and > 0, got %g", PS_RV(d->speed));
+        ps_format(msg, n, "speed must be finite and > 0, got %g", PS_RV(d->speed));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->cohesion) || !(d->cohesion >= 0)) {
-        ps__format(msg, n, "cohesion must be finite and >= 0, got %g", PS_RV(d->cohesion));
+        ps_format(msg, n, "cohesion must be finite and >= 0, got %g", PS_RV(d->cohesion));
         return PS_ERR_INVALID_ARG;
     }
     if (d->model != PS_CONTACTS_LINEAR) {
-        ps__format(msg, n, "model must be PS_CONTACTS_LINEAR (0), got %u", (unsigned)d->model);
+        ps_format(msg, n, "model must be PS_CONTACTS_LINEAR (0), got %u", (unsigned)d->model);
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -74,19 +74,17 @@ size_t ps_contacts_bytes(size_t capacity) {
     const size_t cap = capacity ? capacity : 1;
     const size_t g = ps_grid_bytes(cap, PS_GRID_VELOCITIES);
     if (!g || cap > ((size_t)-1) / 2 / sizeof(ps_real)) return 0;
-    return ps__align_up(sizeof(contacts_state), 64) + g + ps__align_up(cap * sizeof(ps_real), 64) +
+    return ps_align_up(sizeof(contacts_state), 64) + g + ps_align_up(cap * sizeof(ps_real), 64) +
            64;
 }
 
 static ps_status create(ps_system *s, ps_world *w) {
-    contacts_state *st = (contacts_state *)ps__alloc(w, sizeof(contacts_state));
-    if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "contacts: no memory for its state");
+    contacts_state *st = (contacts_state *)ps_world_alloc(w, sizeof(contacts_state), 8);
+    if (!st) return ps_fail(w, ps_world_out_of_memory(w), "contacts: no memory for its state");
     memset(st, 0, sizeof *st);
     ps_status r = ps_grid_create(w, 0, PS_GRID_VELOCITIES, &st->grid);
     if (r != PS_OK) {
-        ps__free(w, st, sizeof(contacts_state));
+        ps_world_free(w, st, sizeof(contacts_state));
         return r;
     }
     ps_system_set_state(s, st);
@@ -96,9 +94,8 @@ static ps_status create(ps_system *s, ps_world *w) {
 static void destroy(ps_system *s, ps_world *w) {
     contacts_state *st = (contacts_state *)ps_system_state(s);
     if (!st) return;
-    if (st->grid) st->grid->w = w; /* the world's struct may have moved (snapshot load) */
-    ps_grid_destroy(st->grid);
-    ps__free(w, st, sizeof(contacts_state));
+    ps_grid_destroy_in(w, st->grid); /* the world's struct may have moved (snapshot load) */
+    ps_world_free(w, st, sizeof(contacts_state));
     ps_system_set_state(s, NULL);
 }
 
@@ -151,15 +148,15 @@ static void world_eval(ps_system *s, ps_eval *e) {
     ps_world *w = ps_system_world(s);
     memset(e, 0, sizeof *e);
     e->world = w;
-    e->t = w->time;
+    e->t = ps_world_time(w);
     e->row0 = 0;
-    e->n = w->count;
-    e->x = W_X(w);
-    e->v = W_V(w);
+    e->n = ps_world_count(w);
+    e->x = ps_world_positions(w);
+    e->v = ps_world_velocities(w);
     e->f = NULL;
-    e->mass = W_M(w);
-    e->inv_mass = W_IM(w);
-    e->groups = W_GROUPS(w);
+    e->mass = ps_world_masses(w);
+    e->inv_mass = ps_world_inv_masses(w);
+    e->groups = ps_world_groups(w);
     e->weight = ps_system_weight(s);
     e->group = ps_system_group(s);
     e->full = 1;
@@ -177,9 +174,12 @@ static ps_status pairs_pass(ps_system *s, const ps_eval *e, ps_vec3 *f, size_t c
     scan_rows(e, rad, &sc);
     if (total) *total = 0;
     if (!(sc.r_max > 0)) return PS_OK; /* no particle has a size: nothing touches */
-    const ps_grid *g;
-    ps_status r = ps_grid_for_eval(st->grid, e, 2 * sc.r_max, &g);
+    const ps_grid *grid;
+    ps_status r = ps_grid_for_eval(st->grid, e, 2 * sc.r_max, &grid);
     if (r != PS_OK) return r;
+    ps_grid_cells cells;
+    ps_grid_cells_of(grid, &cells);
+    const ps_grid_cells *g = &cells;
     const ps_real k = stiffness_of(d, &sc);
     const ps_real two_zeta = 2 * zeta_of(d->restitution), mu = d->friction;
     const ps_real coh = d->cohesion, wt = e->weight;
@@ -191,10 +191,10 @@ static ps_status pairs_pass(ps_system *s, const ps_eval *e, ps_vec3 *f, size_t c
         const uint32_t rc = row[c];
         const ps_real ra = rad[rc];
         const ps_vec3 p = X[c];
-        ps__grid_it it;
+        ps_grid_runs it;
         uint32_t a, b;
-        ps__grid_begin(&it, g, &p, ra + sc.r_max);
-        while (ps__grid_next(&it, &a, &b))
+        ps_grid_runs_begin(&it, g, &p, ra + sc.r_max);
+        while (ps_grid_runs_next(&it, &a, &b))
             for (uint32_t j = a < c + 1 ? c + 1 : a; j < b; j++) {
                 const uint32_t rj = row[j];
                 const ps_real sum = ra + rad[rj];
@@ -256,7 +256,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
 static ps_status check_contacts(ps_system *s) {
     if (!s) return PS_ERR_INVALID_ARG;
     if (ps_system_class_of(s) != &ps_contacts_class)
-        return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a contacts system");
+        return ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a contacts system");
     return PS_OK;
 }
 
@@ -267,7 +267,7 @@ static ps_status current(ps_system *s, const ps_real *out, const char *what, sca
     if (r != PS_OK) return r;
     ps_world *w = ps_system_world(s);
     (void)what; /* only in the message (PS_NO_ERROR_TEXT builds have none) */
-    if (!out) return ps__fail(w, PS_ERR_INVALID_ARG, "contacts: %s output is NULL", what);
+    if (!out) return ps_fail(w, PS_ERR_INVALID_ARG, "contacts: %s output is NULL", what);
     ps_eval e;
     world_eval(s, &e);
     scan_rows(&e, ps_world_radii(w), sc);
@@ -294,8 +294,8 @@ ps_status ps_contacts_max_dt(ps_system *s, ps_real *out) {
     }
     const ps_real dt = PS_R(0.1) * CT_PI * PS_SQRT(PS_R(0.5) * sc.m_min / k);
     if (!PS_ISFINITE(dt) || !(dt > 0))
-        return ps__fail(ps_system_world(s), PS_ERR_NONFINITE, "contacts: no usable time step "
-                        "(%g)", PS_RV(dt));
+        return ps_fail(ps_system_world(s), PS_ERR_NONFINITE, "contacts: no usable time step "
+                       "(%g)", PS_RV(dt));
     *out = dt;
     return PS_OK;
 }
@@ -305,10 +305,10 @@ ps_status ps_contacts_pairs(ps_system *s, size_t cap, ps_id *ids, size_t *total)
     if (r != PS_OK) return r;
     ps_world *w = ps_system_world(s);
     if (!total || (cap && !ids))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "contacts: pairs needs total (and ids when cap > 0)");
+        return ps_fail(w, PS_ERR_INVALID_ARG, "contacts: pairs needs total (and ids when cap > 0)");
     ps_eval e;
     world_eval(s, &e);
-    w->eval_id++; /* a state of its own: never share a grid with the last evaluation */
+    (void)ps_world_new_eval(w); /* a state of its own: never share a grid with the last evaluation */
     ps_id dummy[2];
     return pairs_pass(s, &e, NULL, cap, ids ? ids : dummy, total);
 }
@@ -326,7 +326,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     (void)s;
     if (ps_read_u32(in) != CT_SNAPSHOT_VERSION || in->error) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "contacts: unknown saved-state version");
+        return ps_fail(w, PS_ERR_CORRUPT, "contacts: unknown saved-state version");
     }
     return PS_OK;
 }

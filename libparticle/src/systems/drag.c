@@ -1,5 +1,6 @@
 /* Viscous drag: F = -kd v. Linear (folded into the integrator's pass). */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 ps_drag_def ps_drag_def_default(void) {
     ps_drag_def d;
@@ -10,7 +11,7 @@ ps_drag_def ps_drag_def_default(void) {
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_drag_def *d = (const ps_drag_def *)def;
     if (!PS_ISFINITE(d->kd) || d->kd < 0) {
-        ps__format(msg, n, "kd must be finite and >= 0, got %g", PS_RV(d->kd));
+        ps_format(msg, n, "kd must be finite and >= 0, got %g", PS_RV(d->kd));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;

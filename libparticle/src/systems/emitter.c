@@ -8,7 +8,8 @@
  * The count: acc (in [0, 1)) carries the fractional emission over from step to step;
  * a step adds rate * dt to it and emits its integer part. The k-th particle of a step
  * (k = 1 .. n) was due when the running sum crossed k, at te = t + (k - acc0) / rate. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifndef PS_NO_EMITTER
 
@@ -35,8 +36,8 @@ ps_emitter_def ps_emitter_def_default(void) {
 }
 
 size_t ps_emitter_arena_bytes(size_t capacity) {
-    size_t b = ps__align_up(sizeof(emitter_state), 64);
-    if (capacity) b += ps__align_up(capacity * sizeof(ps_emitter_particle), 64);
+    size_t b = ps_align_up(sizeof(emitter_state), 64);
+    if (capacity) b += ps_align_up(capacity * sizeof(ps_emitter_particle), 64);
     return b;
 }
 
@@ -48,25 +49,25 @@ static int bounded_vec(const ps_vec3 *v) { return bounded(v->x) && bounded(v->y)
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_emitter_def *d = (const ps_emitter_def *)def;
     if (!PS_ISFINITE(d->rate) || !(d->rate >= 0) || !(d->rate <= PS_EMITTER_MAX_RATE)) {
-        ps__format(msg, n, "rate must be finite and in [0, 1e9] particles/s, got %g", PS_RV(d->rate));
+        ps_format(msg, n, "rate must be finite and in [0, 1e9] particles/s, got %g", PS_RV(d->rate));
         return PS_ERR_INVALID_ARG;
     }
     if (!bounded_vec(&d->pos) || !bounded_vec(&d->vel)) {
-        ps__format(msg, n, "pos and vel must be finite, each component within +-1e15");
+        ps_format(msg, n, "pos and vel must be finite, each component within +-1e15");
         return PS_ERR_INVALID_ARG;
     }
     if (!bounded(d->radius) || !(d->radius >= 0) || !bounded(d->spread) || !(d->spread >= 0)) {
-        ps__format(msg, n, "radius and spread must be finite, in [0, 1e15], got %g and %g",
-                   PS_RV(d->radius), PS_RV(d->spread));
+        ps_format(msg, n, "radius and spread must be finite, in [0, 1e15], got %g and %g",
+                  PS_RV(d->radius), PS_RV(d->spread));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->lifetime) || !(d->lifetime >= 0)) {
-        ps__format(msg, n, "lifetime must be finite and >= 0 (0: never expires), got %g",
-                   PS_RV(d->lifetime));
+        ps_format(msg, n, "lifetime must be finite and >= 0 (0: never expires), got %g",
+                  PS_RV(d->lifetime));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->mass) || !(d->mass > 0)) {
-        ps__format(msg, n, "mass must be finite and > 0, got %g", PS_RV(d->mass));
+        ps_format(msg, n, "mass must be finite and > 0, got %g", PS_RV(d->mass));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -75,17 +76,17 @@ static ps_status validate(const void *def, char *msg, size_t n) {
 static ps_status create(ps_system *s, ps_world *w) {
     emitter_state *st = (emitter_state *)ps_world_alloc(w, sizeof(emitter_state), 64);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "emitter: no memory for the system (arena worlds: add "
-                        "ps_emitter_arena_bytes() to def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "emitter: no memory for the system (arena worlds: add "
+                       "ps_emitter_arena_bytes() to def.arena_extra)");
     memset(st, 0, sizeof *st);
     /* the state first: if the column does not fit, the state goes back and the world
      * is as it was (an arena gives its most recent block back) */
     ps_status r = ps_world_add_column(w, PS_EMITTER_COLUMN, sizeof(ps_emitter_particle), &st->col);
     if (r != PS_OK) {
         ps_world_free(w, st, sizeof(emitter_state));
-        return ps__fail(w, r, "emitter: no room for the '%s' column (arena worlds: add "
-                        "ps_emitter_arena_bytes(capacity) to def.arena_extra)", PS_EMITTER_COLUMN);
+        return ps_fail(w, r, "emitter: no room for the '%s' column (arena worlds: add "
+                       "ps_emitter_arena_bytes(capacity) to def.arena_extra)", PS_EMITTER_COLUMN);
     }
     ps_system_set_state(s, st);
     return PS_OK;
@@ -98,7 +99,7 @@ static void destroy(ps_system *s, ps_world *w) {
 
 /* The owner value of this emitter's particles: its insertion number, which is unique in
  * the world and kept by snapshots. */
-static uint32_t tag_of(const ps_system *s) { return s->seq + 1u; }
+static uint32_t tag_of(const ps_system *s) { return ps_system_seq(s) + 1u; }
 
 /* A uniform point in the unit ball (rejection from the cube; (0, 0, 0) after
  * BALL_TRIES misses, which does not happen in practice). */
@@ -125,10 +126,10 @@ static uint64_t sat_add(uint64_t a, uint64_t b) { return a > UINT64_MAX - b ? UI
 static uint64_t expire(ps_system *s, ps_world *w, emitter_state *st, ps_real T) {
     const uint32_t tag = tag_of(s);
     uint64_t alive = 0;
-    for (size_t r = w->count; r-- > 0;) {
-        const ps_emitter_particle *p = (const ps_emitter_particle *)w->cols[st->col].data + r;
+    for (size_t r = ps_world_count(w); r-- > 0;) {
+        const ps_emitter_particle *p = (const ps_emitter_particle *)ps_world_column(w, st->col) + r;
         if (p->owner != tag) continue;
-        if (p->expires <= T && ps_despawn(w, W_ID(w)[r]) == PS_OK) {
+        if (p->expires <= T && ps_despawn(w, ps_world_ids(w)[r]) == PS_OK) {
             st->expired = sat_add(st->expired, 1);
             continue;
         }
@@ -165,8 +166,8 @@ static ps_status run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
     st->dropped = sat_add(st->dropped, due - n);
 
     const uint32_t tag = tag_of(s);
-    char err0[PS_ERR_MAX];
-    memcpy(err0, w->err, sizeof err0); /* a refused spawn must not leave its message */
+    char err0[PS_ERROR_MAX];
+    ps_world_save_error(w, err0, sizeof err0); /* a refused spawn must not leave its message */
     for (uint64_t j = due - n + 1; j <= due; j++) {
         /* age at T of the j-th due particle: h - (j - acc0) / rate, within [0, h] */
         ps_real age = h - ((ps_real)j - acc0) / d->rate;
@@ -176,7 +177,7 @@ static ps_status run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
             st->expired = sat_add(st->expired, 1); /* born expired: due, never seen */
             continue;
         }
-        if (w->arena && w->count >= w->cap) {
+        if (ps_world_has_arena(w) && ps_world_count(w) >= ps_world_capacity(w)) {
             st->dropped = sat_add(st->dropped, due - j + 1);
             break;
         }
@@ -194,16 +195,16 @@ static ps_status run(ps_system *s, ps_world *w, ps_real t, ps_real h) {
             v.z += d->spread * u.z;
         }
         ps_vec3 moved = {x.x + v.x * age, x.y + v.y * age, x.z + v.z * age};
-        if (ps__vec_finite(&moved)) x = moved; /* a huge age can overflow: stay at the source */
+        if (ps_vec_finite(&moved)) x = moved; /* a huge age can overflow: stay at the source */
         ps_real mass = d->mass;
         uint32_t groups = d->groups;
         ps_id id;
         if (ps_spawn_batch(w, 1, &x, &v, &mass, &groups, &id) != PS_OK) {
-            memcpy(w->err, err0, sizeof err0);
+            ps_world_set_error(w, err0);
             st->dropped = sat_add(st->dropped, due - j + 1);
             break;
         }
-        ps_emitter_particle *p = (ps_emitter_particle *)w->cols[st->col].data + (w->count - 1);
+        ps_emitter_particle *p = (ps_emitter_particle *)ps_world_column(w, st->col) + (ps_world_count(w) - 1);
         p->owner = tag;
         p->expires = d->lifetime > 0 ? (T - age) + d->lifetime : (ps_real)INFINITY;
         st->spawned++;
@@ -232,7 +233,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
              dropped = ps_read_u64(in);
     if (in->error || version != EMITTER_SNAPSHOT_VERSION || !(acc >= 0 && acc < 1)) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "emitter: snapshot state is damaged or of another version");
+        return ps_fail(w, PS_ERR_CORRUPT, "emitter: snapshot state is damaged or of another version");
     }
     st->acc = acc;
     st->emitted = emitted;
@@ -265,12 +266,12 @@ ps_status ps_add_emitter(ps_world *w, const ps_emitter_def *def, ps_system **out
 ps_status ps_emitter_stats_get(const ps_system *s, ps_emitter_stats *out) {
     if (!s || ps_system_class_of(s) != &ps_emitter_class) return PS_ERR_INVALID_ARG;
     ps_world *w = ps_system_world(s);
-    if (!out) return ps__fail(w, PS_ERR_INVALID_ARG, "emitter: out is NULL");
+    if (!out) return ps_fail(w, PS_ERR_INVALID_ARG, "emitter: out is NULL");
     const emitter_state *st = (const emitter_state *)ps_system_state(s);
-    const ps_emitter_particle *p = (const ps_emitter_particle *)w->cols[st->col].data;
+    const ps_emitter_particle *p = (const ps_emitter_particle *)ps_world_column(w, st->col);
     const uint32_t tag = tag_of(s);
     memset(out, 0, sizeof *out);
-    for (size_t r = 0; r < w->count; r++) out->alive += p[r].owner == tag;
+    for (size_t r = 0; r < ps_world_count(w); r++) out->alive += p[r].owner == tag;
     out->emitted = st->emitted;
     out->spawned = st->spawned;
     out->expired = st->expired;

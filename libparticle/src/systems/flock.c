@@ -13,7 +13,8 @@
  * unless a heap world's capacity grew since the grid was sized (then the grid grows at
  * the start of the next evaluation, before this system touches any force). */
 #ifndef PS_NO_FLOCK
-#include "../spatial/grid.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifdef PS_FLOAT
 #define FL_SIN sinf
@@ -47,32 +48,32 @@ static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_flock_def *d = (const ps_flock_def *)def;
     if (!PS_ISFINITE(d->k_coherence) || !PS_ISFINITE(d->k_separation) ||
         !PS_ISFINITE(d->k_alignment)) {
-        ps__format(msg, n, "k_coherence, k_separation and k_alignment must be finite, got %g, %g, %g",
-                   PS_RV(d->k_coherence), PS_RV(d->k_separation), PS_RV(d->k_alignment));
+        ps_format(msg, n, "k_coherence, k_separation and k_alignment must be finite, got %g, %g, %g",
+                  PS_RV(d->k_coherence), PS_RV(d->k_separation), PS_RV(d->k_alignment));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->radius) || d->radius < 0 ||
         (d->radius > 0 && (d->radius < PS_GRID_MIN_RADIUS || d->radius > PS_GRID_MAX_RADIUS))) {
-        ps__format(msg, n, "radius must be 0 (no limit) or finite in [1e-15, 1e15], got %g",
-                   PS_RV(d->radius));
+        ps_format(msg, n, "radius must be 0 (no limit) or finite in [1e-15, 1e15], got %g",
+                  PS_RV(d->radius));
         return PS_ERR_INVALID_ARG;
     }
     if (d->k_nearest > PS_FLOCK_MAX_K) {
-        ps__format(msg, n, "k_nearest must be at most %u, got %u", PS_FLOCK_MAX_K, (unsigned)d->k_nearest);
+        ps_format(msg, n, "k_nearest must be at most %u, got %u", PS_FLOCK_MAX_K, (unsigned)d->k_nearest);
         return PS_ERR_INVALID_ARG;
     }
     if (d->radius == 0 && d->k_nearest == 0) {
-        ps__format(msg, n, "needs a radius > 0, k_nearest >= 1, or both");
+        ps_format(msg, n, "needs a radius > 0, k_nearest >= 1, or both");
         return PS_ERR_INVALID_ARG;
     }
     if (d->alignment > PS_FLOCK_ALIGN_SEED) {
-        ps__format(msg, n, "alignment must be PS_FLOCK_ALIGN_MATCH (0) or PS_FLOCK_ALIGN_SEED (1), "
-                   "got %u", (unsigned)d->alignment);
+        ps_format(msg, n, "alignment must be PS_FLOCK_ALIGN_MATCH (0) or PS_FLOCK_ALIGN_SEED (1), "
+                  "got %u", (unsigned)d->alignment);
         return PS_ERR_INVALID_ARG;
     }
     if (d->separation > PS_FLOCK_SEP_INVERSE) {
-        ps__format(msg, n, "separation must be PS_FLOCK_SEP_LINEAR (0) or PS_FLOCK_SEP_INVERSE "
-                   "(1), got %u", (unsigned)d->separation);
+        ps_format(msg, n, "separation must be PS_FLOCK_SEP_LINEAR (0) or PS_FLOCK_SEP_INVERSE "
+                  "(1), got %u", (unsigned)d->separation);
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -83,8 +84,8 @@ size_t ps_flock_bytes(const ps_flock_def *def, size_t capacity) {
     if (!def || validate(def, msg, sizeof msg) != PS_OK) return 0;
     size_t g = ps_grid_bytes(capacity ? capacity : 1, PS_GRID_VELOCITIES);
     if (!g) return 0;
-    size_t b = ps__align_up(sizeof(flock_state), 64) + g;
-    if (def->k_nearest) b += ps__align_up((size_t)def->k_nearest * sizeof(uint64_t), 64);
+    size_t b = ps_align_up(sizeof(flock_state), 64) + g;
+    if (def->k_nearest) b += ps_align_up((size_t)def->k_nearest * sizeof(uint64_t), 64);
     return b;
 }
 
@@ -93,9 +94,9 @@ static ps_status ensure_heap(flock_state *st, ps_world *w, size_t k) {
     if (k <= st->heap_cap) return PS_OK;
     uint64_t *h = (uint64_t *)ps_world_alloc(w, k * sizeof(uint64_t), 8);
     if (!h)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "flock: no memory for a k-nearest heap of %zu (arena worlds: add "
-                        "ps_flock_bytes() to def.arena_extra)", k);
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "flock: no memory for a k-nearest heap of %zu (arena worlds: add "
+                       "ps_flock_bytes() to def.arena_extra)", k);
     ps_world_free(w, st->heap, st->heap_cap * sizeof(uint64_t));
     st->heap = h;
     st->heap_cap = k;
@@ -106,9 +107,9 @@ static ps_status create(ps_system *s, ps_world *w) {
     const ps_flock_def *d = (const ps_flock_def *)ps_system_params(s);
     flock_state *st = (flock_state *)ps_world_alloc(w, sizeof(flock_state), 8);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "flock: no memory for its state (arena worlds: add ps_flock_bytes() to "
-                        "def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "flock: no memory for its state (arena worlds: add ps_flock_bytes() to "
+                       "def.arena_extra)");
     memset(st, 0, sizeof *st);
     ps_status r = ps_grid_create(w, 0, PS_GRID_VELOCITIES, &st->grid);
     if (r == PS_OK && d->k_nearest) r = ensure_heap(st, w, d->k_nearest);
@@ -125,8 +126,7 @@ static void destroy(ps_system *s, ps_world *w) {
     flock_state *st = (flock_state *)ps_system_state(s);
     if (!st) return;
     ps_world_free(w, st->heap, st->heap_cap * sizeof(uint64_t));
-    if (st->grid) st->grid->w = w; /* the world's struct may have moved (snapshot load) */
-    ps_grid_destroy(st->grid);
+    ps_grid_destroy_in(w, st->grid); /* the world's struct may have moved (snapshot load) */
     ps_world_free(w, st, sizeof(flock_state));
     ps_system_set_state(s, NULL);
 }
@@ -144,7 +144,7 @@ typedef struct nsum {
     ps_real sx, sy, sz; /* sum of (x_i - x_j) / |x_i - x_j|^2 (inverse separation) */
 } nsum;
 
-static inline void take(nsum *a, const ps_grid *g, uint32_t j, ps_real dx, ps_real dy,
+static inline void take(nsum *a, const ps_grid_cells *g, uint32_t j, ps_real dx, ps_real dy,
                         ps_real dz, ps_real d2, int inverse) {
     a->n++;
     a->ox += dx;
@@ -164,11 +164,14 @@ static inline void take(nsum *a, const ps_grid *g, uint32_t j, ps_real dx, ps_re
 static ps_status apply(ps_system *s, const ps_eval *e) {
     const ps_flock_def *d = (const ps_flock_def *)ps_system_params(s);
     flock_state *st = (flock_state *)ps_system_state(s);
-    const ps_grid *g;
+    const ps_grid *grid;
     /* a k-nearest flock without a radius sizes its cells for k; else cells of the radius
      * (shared with every other system asking for that radius and group) */
-    ps_status r = ps__grid_for_eval(st->grid, e, d->radius, d->radius > 0 ? 0 : d->k_nearest, &g);
+    ps_status r = ps_grid_for_eval_k(st->grid, e, d->radius, d->radius > 0 ? 0 : d->k_nearest, &grid);
     if (r != PS_OK) return r;
+    ps_grid_cells cells;
+    ps_grid_cells_of(grid, &cells);
+    const ps_grid_cells *g = &cells;
     const ps_real kc = e->weight * d->k_coherence, ks = e->weight * d->k_separation;
     const ps_real ka = e->weight * d->k_alignment;
     const ps_real rad = d->radius, r2 = rad * rad;
@@ -181,10 +184,10 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
         nsum a;
         memset(&a, 0, sizeof a);
         if (k == 0) {
-            ps__grid_it it;
+            ps_grid_runs it;
             uint32_t lo, hi;
-            ps__grid_begin(&it, g, &p, rad);
-            while (ps__grid_next(&it, &lo, &hi))
+            ps_grid_runs_begin(&it, g, &p, rad);
+            while (ps_grid_runs_next(&it, &lo, &hi))
                 for (uint32_t j = lo; j < hi; j++) {
                     ps_real dx = X[j].x - p.x, dy = X[j].y - p.y, dz = X[j].z - p.z;
                     ps_real d2 = dx * dx + dy * dy + dz * dz;
@@ -192,7 +195,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
                     take(&a, g, j, dx, dy, dz, d2, inverse);
                 }
         } else {
-            size_t m = ps__grid_knn(g, &p, k, rad, (uint32_t)c, st->heap);
+            size_t m = ps_grid_cells_knn(g, &p, k, rad, (uint32_t)c, st->heap);
             for (size_t q = 0; q < m; q++) {
                 uint32_t j = (uint32_t)st->heap[q];
                 ps_real dx = X[j].x - p.x, dy = X[j].y - p.y, dz = X[j].z - p.z;
@@ -240,7 +243,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     (void)s;
     if (ps_read_u32(in) != 1u || in->error) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "flock: unknown saved-state version");
+        return ps_fail(w, PS_ERR_CORRUPT, "flock: unknown saved-state version");
     }
     return PS_OK;
 }
@@ -279,21 +282,21 @@ static ps_status post_validate(const void *def, char *msg, size_t n) {
     const ps_flock_post_def *d = (const ps_flock_post_def *)def;
     if (!PS_ISFINITE(d->max_speed) || d->max_speed < 0 || !PS_ISFINITE(d->min_speed) ||
         d->min_speed < 0) {
-        ps__format(msg, n, "max_speed and min_speed must be finite and >= 0, got %g and %g",
-                   PS_RV(d->max_speed), PS_RV(d->min_speed));
+        ps_format(msg, n, "max_speed and min_speed must be finite and >= 0, got %g and %g",
+                  PS_RV(d->max_speed), PS_RV(d->min_speed));
         return PS_ERR_INVALID_ARG;
     }
     if (d->max_speed > 0 && d->min_speed > d->max_speed) {
-        ps__format(msg, n, "min_speed %g is above max_speed %g", PS_RV(d->min_speed),
-                   PS_RV(d->max_speed));
+        ps_format(msg, n, "min_speed %g is above max_speed %g", PS_RV(d->min_speed),
+                  PS_RV(d->max_speed));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->noise) || d->noise < 0 || d->noise > 1) {
-        ps__format(msg, n, "noise must be in [0, 1], got %g", PS_RV(d->noise));
+        ps_format(msg, n, "noise must be in [0, 1], got %g", PS_RV(d->noise));
         return PS_ERR_INVALID_ARG;
     }
     if (d->dim != 2 && d->dim != 3) {
-        ps__format(msg, n, "dim must be 2 or 3, got %u", (unsigned)d->dim);
+        ps_format(msg, n, "dim must be 2 or 3, got %u", (unsigned)d->dim);
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;

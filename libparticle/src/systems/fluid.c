@@ -26,7 +26,8 @@
  * touched). Float builds do float arithmetic only (PS_R constants, powf, sqrtf). */
 #ifndef PS_NO_FLUID
 #include <float.h>
-#include "../spatial/grid.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifdef PS_FLOAT
 #define FL_POW powf
@@ -53,6 +54,7 @@ static const char *const col_pressure = "pressure";
 
 typedef struct fluid_state {
     ps_grid *grid;
+    ps_grid_cells cells;  /* the view of the last densities() build */
     size_t cap;          /* entries of each scratch array */
     size_t bytes;        /* of the scratch block */
     unsigned char *block;
@@ -155,41 +157,41 @@ static int normal_pos(ps_real x) { return PS_ISFINITE(x) && x >= FL_REAL_MIN; }
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_fluid_def *d = (const ps_fluid_def *)def;
     if (!PS_ISFINITE(d->rest_density) || !(d->rest_density > 0)) {
-        ps__format(msg, n, "rest_density must be finite and > 0, got %g", PS_RV(d->rest_density));
+        ps_format(msg, n, "rest_density must be finite and > 0, got %g", PS_RV(d->rest_density));
         return PS_ERR_INVALID_ARG;
     }
     const ps_real h = d->smoothing_length;
     if (!PS_ISFINITE(h) || !(h > 0) || !(2 * h >= PS_GRID_MIN_RADIUS) ||
         !(2 * h <= PS_GRID_MAX_RADIUS)) {
-        ps__format(msg, n, "smoothing_length must be finite and > 0 (2h in [1e-15, 1e15]), "
-                   "got %g", PS_RV(h));
+        ps_format(msg, n, "smoothing_length must be finite and > 0 (2h in [1e-15, 1e15]), "
+                  "got %g", PS_RV(h));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->speed_of_sound) || !(d->speed_of_sound > 0)) {
-        ps__format(msg, n, "speed_of_sound must be finite and > 0, got %g",
-                   PS_RV(d->speed_of_sound));
+        ps_format(msg, n, "speed_of_sound must be finite and > 0, got %g",
+                  PS_RV(d->speed_of_sound));
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->viscosity) || !(d->viscosity >= 0)) {
-        ps__format(msg, n, "viscosity (alpha) must be finite and >= 0, got %g",
-                   PS_RV(d->viscosity));
+        ps_format(msg, n, "viscosity (alpha) must be finite and >= 0, got %g",
+                  PS_RV(d->viscosity));
         return PS_ERR_INVALID_ARG;
     }
     if (!(d->gamma >= 1) || !(d->gamma <= PS_FLUID_MAX_GAMMA)) {
-        ps__format(msg, n, "gamma must be in [1, %d], got %g", PS_FLUID_MAX_GAMMA, PS_RV(d->gamma));
+        ps_format(msg, n, "gamma must be in [1, %d], got %g", PS_FLUID_MAX_GAMMA, PS_RV(d->gamma));
         return PS_ERR_INVALID_ARG;
     }
-    if (!ps__vec_finite(&d->gravity)) {
-        ps__format(msg, n, "gravity must be finite");
+    if (!ps_vec_finite(&d->gravity)) {
+        ps_format(msg, n, "gravity must be finite");
         return PS_ERR_INVALID_ARG;
     }
     if (d->dim != 2 && d->dim != 3) {
-        ps__format(msg, n, "dim must be 2 or 3, got %u", (unsigned)d->dim);
+        ps_format(msg, n, "dim must be 2 or 3, got %u", (unsigned)d->dim);
         return PS_ERR_INVALID_ARG;
     }
     if (d->kernel > PS_FLUID_WENDLAND) {
-        ps__format(msg, n, "kernel must be PS_FLUID_CUBIC (0) or PS_FLUID_WENDLAND (1), got %u",
-                   (unsigned)d->kernel);
+        ps_format(msg, n, "kernel must be PS_FLUID_CUBIC (0) or PS_FLUID_WENDLAND (1), got %u",
+                  (unsigned)d->kernel);
         return PS_ERR_INVALID_ARG;
     }
     /* what the evaluation derives must be usable numbers in this precision */
@@ -199,9 +201,9 @@ static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_real avc = d->viscosity * d->speed_of_sound * h;
     if (!normal_pos(k.norm) || !normal_pos(k.gnorm) || !normal_pos(PS_R(0.01) * h * h) ||
         !normal_pos(k.r2) || !normal_pos(B) || !PS_ISFINITE(avc)) {
-        ps__format(msg, n, "smoothing_length %g, rest_density %g and speed_of_sound %g give "
-                   "kernel or pressure constants out of range", PS_RV(h), PS_RV(d->rest_density),
-                   PS_RV(d->speed_of_sound));
+        ps_format(msg, n, "smoothing_length %g, rest_density %g and speed_of_sound %g give "
+                  "kernel or pressure constants out of range", PS_RV(h), PS_RV(d->rest_density),
+                  PS_RV(d->speed_of_sound));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -210,8 +212,8 @@ static ps_status validate(const void *def, char *msg, size_t n) {
 /* ---- memory -------------------------------------------------------------------------- */
 
 static size_t scratch_bytes(size_t cap) {
-    return 4 * ps__align_up(cap * sizeof(ps_real), 64) + ps__align_up(cap * sizeof(ps_vec3), 64) +
-           ps__align_up(cap, 64);
+    return 4 * ps_align_up(cap * sizeof(ps_real), 64) + ps_align_up(cap * sizeof(ps_vec3), 64) +
+           ps_align_up(cap, 64);
 }
 
 static int cap_ok(size_t cap) { return cap > 0 && cap <= FL_MAX_PARTICLES; }
@@ -223,24 +225,24 @@ size_t ps_fluid_bytes(const ps_fluid_def *def, size_t capacity) {
     if (!cap_ok(cap)) return 0;
     size_t g = ps_grid_bytes(cap, PS_GRID_VELOCITIES);
     if (!g) return 0;
-    return ps__align_up(sizeof(fluid_state), 64) + g + scratch_bytes(cap) +
-           2 * ps__align_up(cap * sizeof(ps_real), 64);
+    return ps_align_up(sizeof(fluid_state), 64) + g + scratch_bytes(cap) +
+           2 * ps_align_up(cap * sizeof(ps_real), 64);
 }
 
 /* The scratch arrays for n particles (a new block only when it must grow). */
 static ps_status ensure_scratch(fluid_state *st, ps_world *w, size_t n) {
     if (n <= st->cap && st->block) return PS_OK;
-    size_t cap = w->cap > n ? w->cap : n;
+    size_t cap = ps_world_capacity(w) > n ? ps_world_capacity(w) : n;
     if (cap == 0) cap = 1;
-    if (!cap_ok(cap)) return ps__fail(w, PS_ERR_CAPACITY, "fluid: %zu particles is too many", cap);
+    if (!cap_ok(cap)) return ps_fail(w, PS_ERR_CAPACITY, "fluid: %zu particles is too many", cap);
     size_t bytes = scratch_bytes(cap);
-    unsigned char *b = (unsigned char *)ps__alloc(w, bytes);
+    unsigned char *b = (unsigned char *)ps_world_alloc(w, bytes, 8);
     if (!b)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "fluid: no memory for the scratch of %zu particles (arena worlds: add "
-                        "ps_fluid_bytes() to def.arena_extra)", cap);
-    ps__free(w, st->block, st->bytes);
-    size_t at = 0, rb = ps__align_up(cap * sizeof(ps_real), 64);
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "fluid: no memory for the scratch of %zu particles (arena worlds: add "
+                       "ps_fluid_bytes() to def.arena_extra)", cap);
+    ps_world_free(w, st->block, st->bytes);
+    size_t at = 0, rb = ps_align_up(cap * sizeof(ps_real), 64);
     st->rho = (ps_real *)(void *)(b + at);
     at += rb;
     st->p = (ps_real *)(void *)(b + at);
@@ -250,7 +252,7 @@ static ps_status ensure_scratch(fluid_state *st, ps_world *w, size_t n) {
     st->m = (ps_real *)(void *)(b + at);
     at += rb;
     st->F = (ps_vec3 *)(void *)(b + at);
-    at += ps__align_up(cap * sizeof(ps_vec3), 64);
+    at += ps_align_up(cap * sizeof(ps_vec3), 64);
     st->wall = b + at;
     st->block = b;
     st->bytes = bytes;
@@ -259,22 +261,22 @@ static ps_status ensure_scratch(fluid_state *st, ps_world *w, size_t n) {
 }
 
 static ps_status create(ps_system *s, ps_world *w) {
-    fluid_state *st = (fluid_state *)ps__alloc(w, sizeof(fluid_state));
+    fluid_state *st = (fluid_state *)ps_world_alloc(w, sizeof(fluid_state), 8);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "fluid: no memory for its state (arena worlds: add ps_fluid_bytes() to "
-                        "def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "fluid: no memory for its state (arena worlds: add ps_fluid_bytes() to "
+                       "def.arena_extra)");
     memset(st, 0, sizeof *st);
     ps_status r = ps_grid_create(w, 0, PS_GRID_VELOCITIES, &st->grid);
-    if (r == PS_OK) r = ensure_scratch(st, w, w->cap);
+    if (r == PS_OK) r = ensure_scratch(st, w, ps_world_capacity(w));
     int idx;
     if (r == PS_OK) r = ps_world_add_column(w, col_density, sizeof(ps_real), &idx);
     if (r == PS_OK) r = ps_world_add_column(w, col_pressure, sizeof(ps_real), &idx);
     if (r != PS_OK) {
         /* newest first: an arena takes back its last block */
-        ps__free(w, st->block, st->bytes);
+        ps_world_free(w, st->block, st->bytes);
         ps_grid_destroy(st->grid);
-        ps__free(w, st, sizeof(fluid_state));
+        ps_world_free(w, st, sizeof(fluid_state));
         return r;
     }
     ps_system_set_state(s, st);
@@ -284,10 +286,9 @@ static ps_status create(ps_system *s, ps_world *w) {
 static void destroy(ps_system *s, ps_world *w) {
     fluid_state *st = (fluid_state *)ps_system_state(s);
     if (!st) return;
-    ps__free(w, st->block, st->bytes);
-    if (st->grid) st->grid->w = w; /* the world's struct may have moved (snapshot load) */
-    ps_grid_destroy(st->grid);
-    ps__free(w, st, sizeof(fluid_state));
+    ps_world_free(w, st->block, st->bytes);
+    ps_grid_destroy_in(w, st->grid); /* the world's struct may have moved (snapshot load) */
+    ps_world_free(w, st, sizeof(fluid_state));
     ps_system_set_state(s, NULL);
 }
 
@@ -324,10 +325,10 @@ typedef struct runs {
     uint32_t a[FL_RUNS], b[FL_RUNS];
 } runs;
 
-static void collect(ps__grid_it *it, const ps_grid *g, runs *R) {
+static void collect(ps_grid_runs *it, const ps_grid_cells *g, runs *R) {
     uint32_t a, b;
     R->n = 0;
-    while (ps__grid_next(it, &a, &b)) {
+    while (ps_grid_runs_next(it, &a, &b)) {
         if (R->n == FL_RUNS) {
             R->n = 1;
             R->a[0] = 0;
@@ -350,7 +351,7 @@ static void collect(ps__grid_it *it, const ps_grid *g, runs *R) {
  * would, but the neighbours come in the same order (grid index order), so the sums are
  * bit for bit those of one query per particle, at a seventh of the cost (2D: about 7
  * particles per cell). 0 if a coordinate is not finite (then one query per particle). */
-static int cell_runs(const ps_grid *g, uint32_t c0, uint32_t c1, ps_real r, runs *R) {
+static int cell_runs(const ps_grid_cells *g, uint32_t c0, uint32_t c1, ps_real r, runs *R) {
     const ps_vec3 *X = g->x;
     ps_vec3 lo = X[c0], hi = X[c0];
     for (uint32_t c = c0 + 1; c < c1; c++) {
@@ -373,16 +374,16 @@ static int cell_runs(const ps_grid *g, uint32_t c0, uint32_t c1, ps_real r, runs
     if ((e = hi.z - m.z) > half) half = e;
     if ((e = m.z - lo.z) > half) half = e;
     const ps_real rad = (r + half) * (1 + PS_R(1e-5));
-    if (!ps__vec_finite(&m) || !PS_ISFINITE(rad)) return 0;
-    ps__grid_it it;
-    ps__grid_begin(&it, g, &m, rad);
+    if (!ps_vec_finite(&m) || !PS_ISFINITE(rad)) return 0;
+    ps_grid_runs it;
+    ps_grid_runs_begin(&it, g, &m, rad);
     collect(&it, g, R);
     return 1;
 }
 
-static void particle_runs(const ps_grid *g, uint32_t c, ps_real r, runs *R) {
-    ps__grid_it it;
-    ps__grid_begin(&it, g, &g->x[c], r);
+static void particle_runs(const ps_grid_cells *g, uint32_t c, ps_real r, runs *R) {
+    ps_grid_runs it;
+    ps_grid_runs_begin(&it, g, &g->x[c], r);
     collect(&it, g, R);
 }
 
@@ -391,7 +392,7 @@ static void particle_runs(const ps_grid *g, uint32_t c, ps_real r, runs *R) {
  * computed when a particle of it first asks (runs_of), so a pass that skips a cell
  * pays nothing for it. */
 typedef struct cells {
-    const ps_grid *g;
+    const ps_grid_cells *g;
     size_t b;    /* next bucket (dense) or particle (hashed) */
     ps_real r;
     uint32_t c0, c1;
@@ -399,7 +400,7 @@ typedef struct cells {
     runs R;
 } cells;
 
-static void cells_begin(cells *it, const ps_grid *g, ps_real r) {
+static void cells_begin(cells *it, const ps_grid_cells *g, ps_real r) {
     it->g = g;
     it->b = 0;
     it->r = r;
@@ -408,7 +409,7 @@ static void cells_begin(cells *it, const ps_grid *g, ps_real r) {
 }
 
 static int next_cell(cells *it, uint32_t *c0, uint32_t *c1) {
-    const ps_grid *g = it->g;
+    const ps_grid_cells *g = it->g;
     it->have = 0;
     if (g->hashed) {
         if (it->b >= g->n) return 0;
@@ -446,7 +447,7 @@ static inline const runs *runs_of(cells *it, uint32_t c) {
 /* 1 if every particle of the grid has the same z (bit for bit): every 2D scene. Then
  * every dz is exactly 0 and the passes skip the z terms, which changes no bit of a
  * finite result (they would add 0 * something to each sum). */
-static int is_planar(const ps_grid *g) {
+static int is_planar(const ps_grid_cells *g) {
     const ps_vec3 *X = g->x;
     if (g->n == 0) return 1;
     const ps_real z = X[0].z;
@@ -457,7 +458,7 @@ static int is_planar(const ps_grid *g) {
 }
 
 /* rho_c = m_c W(0) + sum of m_j W over the pairs (fluid rows; walls get theirs later) */
-FL_PASS void density_pass(fluid_state *st, const ps_grid *g, const kern *kp, const uint32_t kind,
+FL_PASS void density_pass(fluid_state *st, const ps_grid_cells *g, const kern *kp, const uint32_t kind,
                           const int planar) {
     const kern k = *kp;
     const ps_vec3 *X = g->x;
@@ -495,7 +496,7 @@ FL_PASS void density_pass(fluid_state *st, const ps_grid *g, const kern *kp, con
 }
 
 /* p_w, rho_w and p_w / rho_w^2 of every wall particle from its fluid neighbours */
-static void wall_pass(fluid_state *st, const ps_grid *g, const kern *kp, const ps_fluid_def *d,
+static void wall_pass(fluid_state *st, const ps_grid_cells *g, const kern *kp, const ps_fluid_def *d,
                       ps_real B) {
     const kern k = *kp;
     const ps_vec3 *X = g->x;
@@ -541,21 +542,23 @@ static void wall_pass(fluid_state *st, const ps_grid *g, const kern *kp, const p
 /* Everything up to the pressures: grid, cell-ordered mass and wall flags, densities,
  * the fluid's pressure and the walls' pressure, in the scratch (write_columns publishes
  * them). Fails only before anything outside the system's own scratch is touched. */
-static ps_status densities(ps_system *s, const ps_eval *e, const ps_grid **out) {
+static ps_status densities(ps_system *s, const ps_eval *e, const ps_grid_cells **out) {
     const ps_fluid_def *d = (const ps_fluid_def *)ps_system_params(s);
     fluid_state *st = (fluid_state *)ps_system_state(s);
     ps_world *w = e->world;
-    const ps_grid *g;
+    const ps_grid *grid;
     kern k;
     make_kern(d->kernel, d->dim, d->smoothing_length, &k);
-    ps_status r = ps__grid_for_eval(st->grid, e, k.r, 0, &g);
+    ps_status r = ps_grid_for_eval_k(st->grid, e, k.r, 0, &grid);
     if (r != PS_OK) return r;
+    ps_grid_cells_of(grid, &st->cells);
+    const ps_grid_cells *g = &st->cells;
     const size_t n = g->n;
     if ((r = ensure_scratch(st, w, n)) != PS_OK) return r;
     int ci, cp;
     if (ps_world_find_column(w, col_density, &ci) != PS_OK ||
         ps_world_find_column(w, col_pressure, &cp) != PS_OK)
-        return ps__fail(w, PS_ERR_NOT_FOUND, "fluid: its columns are missing");
+        return ps_fail(w, PS_ERR_NOT_FOUND, "fluid: its columns are missing");
     ps_real *rho = st->rho, *p = st->p, *P = st->P, *m = st->m;
     uint8_t *wall = st->wall;
     const uint32_t *row = g->row;
@@ -595,7 +598,7 @@ static ps_status densities(ps_system *s, const ps_eval *e, const ps_grid **out) 
 }
 
 /* The "density" and "pressure" columns of the grid's rows from the scratch. */
-static void write_columns(fluid_state *st, ps_world *w, const ps_grid *g) {
+static void write_columns(fluid_state *st, ps_world *w, const ps_grid_cells *g) {
     int ci = -1, cp = -1;
     ps_world_find_column(w, col_density, &ci); /* found by densities() */
     ps_world_find_column(w, col_pressure, &cp);
@@ -609,7 +612,7 @@ static void write_columns(fluid_state *st, ps_world *w, const ps_grid *g) {
 }
 
 /* F_c of every pair, unweighted, into st->F (zeroed first) */
-FL_PASS void force_pass(fluid_state *st, const ps_grid *g, const kern *kp, ps_real avc,
+FL_PASS void force_pass(fluid_state *st, const ps_grid_cells *g, const kern *kp, ps_real avc,
                         ps_real eta2, const uint32_t kind, const int planar) {
     const kern k = *kp;
     const ps_vec3 *X = g->x, *V = g->v;
@@ -663,7 +666,7 @@ FL_PASS void force_pass(fluid_state *st, const ps_grid *g, const kern *kp, ps_re
 }
 
 /* 3. forces, each pair once: s (x_c - x_j) on c, its opposite on j (into st->F) */
-static void forces(ps_system *s, const ps_grid *g) {
+static void forces(ps_system *s, const ps_grid_cells *g) {
     const ps_fluid_def *d = (const ps_fluid_def *)ps_system_params(s);
     fluid_state *st = (fluid_state *)ps_system_state(s);
     kern k;
@@ -682,7 +685,7 @@ static void forces(ps_system *s, const ps_grid *g) {
 
 static ps_status apply(ps_system *s, const ps_eval *e) {
     fluid_state *st = (fluid_state *)ps_system_state(s);
-    const ps_grid *g;
+    const ps_grid_cells *g;
     ps_status r = densities(s, e, &g);
     if (r != PS_OK) return r;
     write_columns(st, e->world, g);
@@ -705,7 +708,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
 static ps_status check_fluid(ps_system *s) {
     if (!s) return PS_ERR_INVALID_ARG;
     if (ps_system_class_of(s) != &ps_fluid_class)
-        return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a fluid system");
+        return ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a fluid system");
     return PS_OK;
 }
 
@@ -714,18 +717,20 @@ static void world_eval(ps_system *s, ps_eval *e) {
     ps_world *w = ps_system_world(s);
     memset(e, 0, sizeof *e);
     e->world = w;
-    e->t = w->time;
+    e->t = ps_world_time(w);
     e->row0 = 0;
-    e->n = w->count;
-    e->x = W_X(w);
-    e->v = W_V(w);
-    e->f = W_F(w);
-    e->mass = W_M(w);
-    e->inv_mass = W_IM(w);
-    e->groups = W_GROUPS(w);
+    e->n = ps_world_count(w);
+    e->x = ps_world_positions(w);
+    e->v = ps_world_velocities(w);
+    e->f = ps_world_forces(w);
+    e->mass = ps_world_masses(w);
+    e->inv_mass = ps_world_inv_masses(w);
+    e->groups = ps_world_groups(w);
     e->weight = ps_system_weight(s);
     e->group = ps_system_group(s);
     e->full = 1;
+    static const ps_linear nothing_folded; /* the fluid's own pass: no integrator */
+    e->folded = &nothing_folded;
 }
 
 ps_status ps_fluid_compute(ps_system *s) {
@@ -733,8 +738,8 @@ ps_status ps_fluid_compute(ps_system *s) {
     if (r != PS_OK) return r;
     ps_eval e;
     world_eval(s, &e);
-    e.world->eval_id++; /* a state of its own: never share a grid with the last evaluation */
-    const ps_grid *g;
+    (void)ps_world_new_eval(e.world); /* a state of its own: never share a grid with the last evaluation */
+    const ps_grid_cells *g;
     r = densities(s, &e, &g);
     if (r == PS_OK) write_columns((fluid_state *)ps_system_state(s), e.world, g);
     return r;
@@ -756,13 +761,13 @@ ps_status ps_fluid_max_dt(ps_system *s, ps_fluid_dt *out) {
     ps_status r = check_fluid(s);
     if (r != PS_OK) return r;
     ps_world *w = ps_system_world(s);
-    if (!out) return ps__fail(w, PS_ERR_INVALID_ARG, "fluid: max_dt output is NULL");
+    if (!out) return ps_fail(w, PS_ERR_INVALID_ARG, "fluid: max_dt output is NULL");
     const ps_fluid_def *d = (const ps_fluid_def *)ps_system_params(s);
     fluid_state *st = (fluid_state *)ps_system_state(s);
     ps_eval e;
     world_eval(s, &e);
-    w->eval_id++;
-    const ps_grid *g;
+    (void)ps_world_new_eval(w);
+    const ps_grid_cells *g;
     if ((r = densities(s, &e, &g)) != PS_OK) return r;
     forces(s, g);
     /* over the unpinned fluid particles: |v| and |weight F / m + gravity| */
@@ -777,8 +782,8 @@ ps_status ps_fluid_max_dt(ps_system *s, ps_fluid_dt *out) {
         const ps_real az = wt * st->F[c].z * k + gv.z;
         const ps_real sv = norm3(g->v[c].x, g->v[c].y, g->v[c].z), sa = norm3(ax, ay, az);
         if (!PS_ISFINITE(sv) || !PS_ISFINITE(sa))
-            return ps__fail(w, PS_ERR_NONFINITE, "fluid: particle %llu has a non-finite velocity "
-                            "or acceleration", (unsigned long long)g->id[c]);
+            return ps_fail(w, PS_ERR_NONFINITE, "fluid: particle %llu has a non-finite velocity "
+                           "or acceleration", (unsigned long long)g->id[c]);
         if (sv > vm) vm = sv;
         if (sa > am) am = sa;
     }
@@ -795,7 +800,7 @@ ps_status ps_fluid_max_dt(ps_system *s, ps_fluid_dt *out) {
     if (o.viscous < o.dt) o.dt = o.viscous;
     if (o.force < o.dt) o.dt = o.force;
     if (!PS_ISFINITE(o.dt) || !(o.dt > 0))
-        return ps__fail(w, PS_ERR_NONFINITE, "fluid: no usable time step (%g)", PS_RV(o.dt));
+        return ps_fail(w, PS_ERR_NONFINITE, "fluid: no usable time step (%g)", PS_RV(o.dt));
     write_columns(st, w, g);
     *out = o;
     return PS_OK;
@@ -815,7 +820,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     (void)s;
     if (ps_read_u32(in) != FL_SNAPSHOT_VERSION || in->error) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "fluid: unknown saved-state version");
+        return ps_fail(w, PS_ERR_CORRUPT, "fluid: unknown saved-state version");
     }
     return PS_OK;
 }
@@ -908,25 +913,25 @@ static ps_status check_build(ps_world *w, const char *what, const ps_vec3 *lo, c
                              ps_real spacing, ps_real rest_density, uint32_t dim, size_t count,
                              ps_real *mass) {
     (void)what; /* in messages only (-DPS_NO_ERROR_TEXT drops them) */
-    if (!lo || !hi) return ps__fail(w, PS_ERR_INVALID_ARG, "%s: lo and hi must not be NULL", what);
+    if (!lo || !hi) return ps_fail(w, PS_ERR_INVALID_ARG, "%s: lo and hi must not be NULL", what);
     if (dim != 2 && dim != 3)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: dim must be 2 or 3, got %u", what,
-                        (unsigned)dim);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: dim must be 2 or 3, got %u", what,
+                       (unsigned)dim);
     if (!PS_ISFINITE(spacing) || !(spacing > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: spacing must be finite and > 0, got %g", what,
-                        PS_RV(spacing));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: spacing must be finite and > 0, got %g", what,
+                       PS_RV(spacing));
     if (!PS_ISFINITE(rest_density) || !(rest_density > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: rest_density must be finite and > 0, got %g",
-                        what, PS_RV(rest_density));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: rest_density must be finite and > 0, got %g",
+                       what, PS_RV(rest_density));
     if (count == 0)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: lo and hi must be finite with lo < hi and at "
-                        "least one cell of %g per axis (at most 2^31 - 1 particles)", what,
-                        PS_RV(spacing));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: lo and hi must be finite with lo < hi and at "
+                       "least one cell of %g per axis (at most 2^31 - 1 particles)", what,
+                       PS_RV(spacing));
     ps_real m = rest_density * spacing * spacing;
     if (dim == 3) m *= spacing;
     if (!PS_ISFINITE(m) || !(m > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "%s: the particle mass rest_density * spacing^%u = "
-                        "%g is not a usable mass", what, (unsigned)dim, PS_RV(m));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "%s: the particle mass rest_density * spacing^%u = "
+                       "%g is not a usable mass", what, (unsigned)dim, PS_RV(m));
     *mass = m;
     return PS_OK;
 }
@@ -936,9 +941,9 @@ static ps_status check_build(ps_world *w, const char *what, const ps_vec3 *lo, c
 static ps_status spawn_cells(ps_world *w, const ps_vec3 *lo, ps_real s, uint32_t dim, ps_real z2,
                              const size_t o[3], size_t off, const size_t *in, ps_real mass,
                              uint32_t groups, int pin, size_t count, ps_id *out_ids) {
-    if (count > FL_MAX_PARTICLES - w->count)
-        return ps__fail(w, PS_ERR_CAPACITY, "fluid builder: too many particles");
-    const size_t count0 = w->count;
+    if (count > FL_MAX_PARTICLES - ps_world_count(w))
+        return ps_fail(w, PS_ERR_CAPACITY, "fluid builder: too many particles");
+    const size_t count0 = ps_world_count(w);
     ps_status st = ps_world_reserve(w, count0 + count);
     if (st != PS_OK) return st;
     ps_vec3 buf[FL_CHUNK];
@@ -973,14 +978,14 @@ static ps_status spawn_cells(ps_world *w, const ps_vec3 *lo, ps_real s, uint32_t
         done += nb;
     }
     if (st == PS_OK && pin)
-        for (size_t r = count0; r < w->count && st == PS_OK; r++)
-            st = ps_set_pinned(w, W_ID(w)[r], 1);
+        for (size_t r = count0; r < ps_world_count(w) && st == PS_OK; r++)
+            st = ps_set_pinned(w, ps_world_ids(w)[r], 1);
     if (st != PS_OK) {
         /* unexpected (a position that is not finite): take back what was spawned */
-        char msg[PS_ERR_MAX];
-        memcpy(msg, w->err, sizeof msg);
-        while (w->count > count0) ps_despawn(w, W_ID(w)[w->count - 1]);
-        memcpy(w->err, msg, sizeof msg);
+        char msg[PS_ERROR_MAX];
+        ps_world_save_error(w, msg, sizeof msg);
+        while (ps_world_count(w) > count0) ps_despawn(w, ps_world_ids(w)[ps_world_count(w) - 1]);
+        ps_world_set_error(w, msg);
     }
     return st;
 }
@@ -1004,8 +1009,8 @@ ps_status ps_fluid_tank(ps_world *w, const ps_vec3 *lo, const ps_vec3 *hi, ps_re
                         uint32_t groups, ps_id *out_ids, size_t *out_count) {
     if (!w) return PS_ERR_INVALID_ARG;
     if (layers < 1 || layers > 16)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "fluid_tank: layers must be in [1, 16], got %u",
-                        (unsigned)layers);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "fluid_tank: layers must be in [1, 16], got %u",
+                       (unsigned)layers);
     lattice L;
     size_t o[3] = {0, 0, 0};
     size_t count = lattice_of(lo, hi, spacing, dim, &L) ? tank_cells(&L, dim, layers, top, o) : 0;

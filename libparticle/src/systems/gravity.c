@@ -1,6 +1,7 @@
 /* Gravity: F = m g. Linear (folded into the integrator's pass when its group is all
  * particles); potential energy -m g.x over unpinned particles of its group. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 ps_gravity_def ps_gravity_def_default(void) {
     ps_gravity_def d;
@@ -12,8 +13,8 @@ ps_gravity_def ps_gravity_def_default(void) {
 
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_gravity_def *d = (const ps_gravity_def *)def;
-    if (!ps__vec_finite(&d->g)) {
-        ps__format(msg, n, "g must be finite");
+    if (!ps_vec_finite(&d->g)) {
+        ps_format(msg, n, "g must be finite");
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;

@@ -5,7 +5,8 @@
  * goes) or moves it (the last row fills the hole), and the force pass checks the cached
  * row against the id column before using it (one load), so a row that moved any other way
  * (a snapshot load) is re-resolved rather than misused. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifndef PS_NO_MOUSE
 
@@ -24,7 +25,7 @@ ps_mouse_def ps_mouse_def_default(void) {
     return d;
 }
 
-size_t ps_mouse_arena_bytes(void) { return ps__align_up(sizeof(mouse_state), 64); }
+size_t ps_mouse_arena_bytes(void) { return ps_align_up(sizeof(mouse_state), 64); }
 
 static mouse_state *state_of(ps_system *s) {
     if (!s || ps_system_class_of(s) != &ps_mouse_class) return NULL;
@@ -36,8 +37,8 @@ static int param_ok(ps_real v) { return PS_ISFINITE(v) && v >= 0; }
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_mouse_def *d = (const ps_mouse_def *)def;
     if (!param_ok(d->ks) || !param_ok(d->kd)) {
-        ps__format(msg, n, "ks and kd must be finite and >= 0, got %g and %g", PS_RV(d->ks),
-                   PS_RV(d->kd));
+        ps_format(msg, n, "ks and kd must be finite and >= 0, got %g and %g", PS_RV(d->ks),
+                  PS_RV(d->kd));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -46,9 +47,9 @@ static ps_status validate(const void *def, char *msg, size_t n) {
 static ps_status create(ps_system *s, ps_world *w) {
     mouse_state *st = (mouse_state *)ps_world_alloc(w, sizeof(mouse_state), 64);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "mouse: no memory for the system (arena worlds: add "
-                        "ps_mouse_arena_bytes() to def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "mouse: no memory for the system (arena worlds: add "
+                       "ps_mouse_arena_bytes() to def.arena_extra)");
     memset(st, 0, sizeof *st);
     ps_system_set_state(s, st);
     return PS_OK;
@@ -63,7 +64,7 @@ static void destroy(ps_system *s, ps_world *w) {
 /* The held particle's row, re-resolved if the cache is off; 0 if it is gone (released). */
 static int held_row(mouse_state *st, const ps_world *w, size_t *row) {
     if (st->held == PS_NULL_ID) return 0;
-    if (st->row < w->count && W_ID(w)[st->row] == st->held) {
+    if (st->row < ps_world_count(w) && ps_world_ids(w)[st->row] == st->held) {
         *row = st->row;
         return 1;
     }
@@ -85,9 +86,9 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
     const ps_mouse_def *d = (const ps_mouse_def *)ps_system_params(s);
     /* a spring of rest length 0 to the pointer, which is at rest (velocity 0) */
     ps_vec3 fa;
-    if (!ps__spring_force(e->x[r].x - st->point.x, e->x[r].y - st->point.y,
-                          e->x[r].z - st->point.z, e->v[r].x, e->v[r].y, e->v[r].z, d->ks, d->kd,
-                          0, e->weight, &fa))
+    if (!ps_spring_force(e->x[r].x - st->point.x, e->x[r].y - st->point.y,
+                         e->x[r].z - st->point.z, e->v[r].x, e->v[r].y, e->v[r].z, d->ks, d->kd,
+                         0, e->weight, &fa))
         return PS_OK; /* at the pointer: no direction, no force */
     e->f[r].x += fa.x;
     e->f[r].y += fa.y;
@@ -98,9 +99,9 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
 static ps_real energy(const ps_system *s, const ps_world *w) {
     mouse_state *st = (mouse_state *)ps_system_state(s);
     size_t r;
-    if (!held_row(st, w, &r) || !(W_GROUPS(w)[r] & ps_system_group(s))) return 0;
+    if (!held_row(st, w, &r) || !(ps_world_groups(w)[r] & ps_system_group(s))) return 0;
     const ps_mouse_def *d = (const ps_mouse_def *)ps_system_params(s);
-    const ps_vec3 *x = W_X(w);
+    const ps_vec3 *x = ps_world_positions((ps_world *)w);
     ps_real lx = x[r].x - st->point.x, ly = x[r].y - st->point.y, lz = x[r].z - st->point.z;
     return PS_R(0.5) * d->ks * (lx * lx + ly * ly + lz * lz);
 }
@@ -109,7 +110,7 @@ static void on_despawn(ps_system *s, ps_world *w, ps_id id, size_t row) {
     mouse_state *st = (mouse_state *)ps_system_state(s);
     if (st->held == PS_NULL_ID) return;
     if (id == st->held) st->held = PS_NULL_ID;
-    else if (st->row == w->count - 1) st->row = row; /* the last row fills the hole */
+    else if (st->row == ps_world_count(w) - 1) st->row = row; /* the last row fills the hole */
 }
 
 #ifndef PS_NO_SNAPSHOT
@@ -133,14 +134,14 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     p.x = ps_read_real(in);
     p.y = ps_read_real(in);
     p.z = ps_read_real(in);
-    if (in->error || version != MOUSE_SNAPSHOT_VERSION || !ps__vec_finite(&p)) {
+    if (in->error || version != MOUSE_SNAPSHOT_VERSION || !ps_vec_finite(&p)) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "mouse: snapshot state is damaged or of another version");
+        return ps_fail(w, PS_ERR_CORRUPT, "mouse: snapshot state is damaged or of another version");
     }
     size_t row = 0;
     if (held != PS_NULL_ID && (!ps_alive(w, held) || ps_row(w, held, &row) != PS_OK)) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "mouse: the snapshot holds a particle it does not have");
+        return ps_fail(w, PS_ERR_CORRUPT, "mouse: the snapshot holds a particle it does not have");
     }
     st->held = held;
     st->point = p;
@@ -174,24 +175,24 @@ ps_status ps_add_mouse(ps_world *w, const ps_mouse_def *def, ps_system **out) {
 
 #define GET_STATE(s, st)                                                                    \
     mouse_state *st = state_of(s);                                                         \
-    if (!st) return s ? ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a mouse system") \
+    if (!st) return s ? ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a mouse system") \
                       : PS_ERR_INVALID_ARG
 
 ps_status ps_mouse_grab(ps_system *s, const ps_vec3 *point, ps_real radius, ps_id *out_id) {
     GET_STATE(s, st);
     ps_world *w = ps_system_world(s);
     if (out_id) *out_id = PS_NULL_ID;
-    if (!point || !ps__vec_finite(point))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "mouse: the point must be finite");
+    if (!point || !ps_vec_finite(point))
+        return ps_fail(w, PS_ERR_INVALID_ARG, "mouse: the point must be finite");
     if (!(radius > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "mouse: radius must be > 0, got %g", PS_RV(radius));
-    const ps_vec3 *x = W_X(w);
-    const ps_real *im = W_IM(w);
-    const uint32_t *g = W_GROUPS(w), grp = ps_system_group(s);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "mouse: radius must be > 0, got %g", PS_RV(radius));
+    const ps_vec3 *x = ps_world_positions((ps_world *)w);
+    const ps_real *im = ps_world_inv_masses(w);
+    const uint32_t *g = ps_world_groups(w), grp = ps_system_group(s);
     const ps_real r2 = radius * radius; /* +inf for huge or infinite radii: any distance */
     size_t best = (size_t)-1;
     ps_real bd = 0;
-    for (size_t i = 0; i < w->count; i++) {
+    for (size_t i = 0; i < ps_world_count(w); i++) {
         if (!(g[i] & grp) || im[i] == 0) continue;
         ps_real dx = x[i].x - point->x, dy = x[i].y - point->y, dz = x[i].z - point->z;
         ps_real d2 = dx * dx + dy * dy + dz * dz;
@@ -201,9 +202,9 @@ ps_status ps_mouse_grab(ps_system *s, const ps_vec3 *point, ps_real radius, ps_i
         }
     }
     if (best == (size_t)-1)
-        return ps__fail(w, PS_ERR_NOT_FOUND, "mouse: no particle within %g of the point",
-                        PS_RV(radius));
-    st->held = W_ID(w)[best];
+        return ps_fail(w, PS_ERR_NOT_FOUND, "mouse: no particle within %g of the point",
+                       PS_RV(radius));
+    st->held = ps_world_ids(w)[best];
     st->row = best;
     st->point = *point;
     if (out_id) *out_id = st->held;
@@ -212,8 +213,8 @@ ps_status ps_mouse_grab(ps_system *s, const ps_vec3 *point, ps_real radius, ps_i
 
 ps_status ps_mouse_move(ps_system *s, const ps_vec3 *point) {
     GET_STATE(s, st);
-    if (!point || !ps__vec_finite(point))
-        return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "mouse: the point must be finite");
+    if (!point || !ps_vec_finite(point))
+        return ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "mouse: the point must be finite");
     st->point = *point;
     return PS_OK;
 }
@@ -233,7 +234,7 @@ ps_id ps_mouse_held(ps_system *s) {
 
 ps_status ps_mouse_pointer(ps_system *s, ps_vec3 *out) {
     GET_STATE(s, st);
-    if (!out) return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "mouse: out is NULL");
+    if (!out) return ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "mouse: out is NULL");
     *out = st->point;
     return PS_OK;
 }

@@ -18,7 +18,8 @@
  * Zero length: with |l| = 0 the spring's direction is undefined and it exerts no force.
  * The unit vector is formed as l * (1 / |l|): for any |l|^2 > 0 that is representable the
  * reciprocal is finite, so no NaN can come out of a finite state. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #ifndef PS_NO_SPRING
 
@@ -58,10 +59,10 @@ ps_spring_def ps_spring_def_default(void) {
 }
 
 size_t ps_springs_arena_bytes(uint32_t max_springs) {
-    size_t b = ps__align_up(sizeof(spring_state), 64);
+    size_t b = ps_align_up(sizeof(spring_state), 64);
     if (max_springs)
-        b += ps__align_up((size_t)max_springs * sizeof(spring_hot), 64) +
-             ps__align_up((size_t)max_springs * 2 * sizeof(ps_id), 64);
+        b += ps_align_up((size_t)max_springs * sizeof(spring_hot), 64) +
+             ps_align_up((size_t)max_springs * 2 * sizeof(ps_id), 64);
     return b;
 }
 
@@ -79,15 +80,6 @@ static int resolve(const ps_world *w, ps_id id, uint32_t *row) {
     return 1;
 }
 
-/* The row of id, trying the cached row first: if the id column holds id there, that is
- * its row (live ids are unique); else a full lookup (the particle moved or is gone). */
-static int recheck(const ps_world *w, ps_id id, uint32_t cached, uint32_t *row) {
-    if ((size_t)cached < w->count && W_ID(w)[cached] == id) {
-        *row = cached;
-        return 1;
-    }
-    return resolve(w, id, row);
-}
 
 /* Replays the logged despawns on a cached row: 0 if its particle went. */
 static int replay(const spring_state *st, uint32_t r, uint32_t *out) {
@@ -109,8 +101,7 @@ static void sync(spring_state *st, const ps_world *w) {
     for (size_t i = 0; i < st->n; i++) {
         uint32_t ra, rb;
         int live = logged ? replay(st, st->hot[i].a, &ra) && replay(st, st->hot[i].b, &rb)
-                          : recheck(w, st->ids[2 * i], st->hot[i].a, &ra) &&
-                                recheck(w, st->ids[2 * i + 1], st->hot[i].b, &rb);
+                          : resolve(w, st->ids[2 * i], &ra) && resolve(w, st->ids[2 * i + 1], &rb);
         if (!live) {
             st->removed++;
             continue;
@@ -139,8 +130,8 @@ static ps_status set_capacity(spring_state *st, ps_world *w, size_t cap) {
     ps_id *ids = h ? (ps_id *)ps_world_alloc(w, cap * 2 * sizeof(ps_id), 64) : NULL;
     if (!ids) {
         ps_world_free(w, h, cap * sizeof(spring_hot));
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "spring: no memory for a table of %zu springs", cap);
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "spring: no memory for a table of %zu springs", cap);
     }
     if (st->n) {
         memcpy(h, st->hot, st->n * sizeof(spring_hot));
@@ -159,12 +150,12 @@ static ps_status set_capacity(spring_state *st, ps_world *w, size_t cap) {
 /* Room for `need` springs in all: heap worlds grow (doubling), arena worlds are fixed. */
 static ps_status ensure(spring_state *st, ps_world *w, size_t need) {
     if (need <= st->cap) return PS_OK;
-    if (w->arena)
-        return ps__fail(w, PS_ERR_CAPACITY,
-                        "spring: the table is full (%zu springs; arena worlds fix it at "
-                        "def.max_springs when the system is added)", st->cap);
+    if (ps_world_has_arena(w))
+        return ps_fail(w, PS_ERR_CAPACITY,
+                       "spring: the table is full (%zu springs; arena worlds fix it at "
+                       "def.max_springs when the system is added)", st->cap);
     if (need > (size_t)-1 / PER_SPRING_BYTES / 2)
-        return ps__fail(w, PS_ERR_CAPACITY, "spring: %zu springs is too many", need);
+        return ps_fail(w, PS_ERR_CAPACITY, "spring: %zu springs is too many", need);
     size_t cap = st->cap * 2;
     if (cap < need) cap = need;
     if (cap < 16) cap = 16;
@@ -177,7 +168,7 @@ static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_spring_def *d = (const ps_spring_def *)def;
     if (d->max_springs > 0x7FFFFFFFu ||
         (uint64_t)d->max_springs * PER_SPRING_BYTES > (uint64_t)((size_t)-1 / 2)) {
-        ps__format(msg, n, "max_springs %u is too large", (unsigned)d->max_springs);
+        ps_format(msg, n, "max_springs %u is too large", (unsigned)d->max_springs);
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -187,17 +178,17 @@ static ps_status create(ps_system *s, ps_world *w) {
     const ps_spring_def *d = (const ps_spring_def *)ps_system_params(s);
     spring_state *st = (spring_state *)ps_world_alloc(w, sizeof(spring_state), 64);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "spring: no memory for the system (arena worlds: add "
-                        "ps_springs_arena_bytes(max_springs) to def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "spring: no memory for the system (arena worlds: add "
+                       "ps_springs_arena_bytes(max_springs) to def.arena_extra)");
     memset(st, 0, sizeof *st);
     if (d->max_springs) {
         ps_status rc = set_capacity(st, w, d->max_springs);
         if (rc != PS_OK) {
             ps_world_free(w, st, sizeof(spring_state));
-            return ps__fail(w, rc, "spring: no memory for def.max_springs = %u springs (arena "
-                            "worlds: add ps_springs_arena_bytes(max_springs) to def.arena_extra)",
-                            (unsigned)d->max_springs);
+            return ps_fail(w, rc, "spring: no memory for def.max_springs = %u springs (arena "
+                           "worlds: add ps_springs_arena_bytes(max_springs) to def.arena_extra)",
+                           (unsigned)d->max_springs);
         }
     }
     ps_system_set_state(s, st);
@@ -224,7 +215,7 @@ static ps_status on_params(ps_system *s, ps_world *w) {
 static ps_status apply(ps_system *s, const ps_eval *e) {
     spring_state *st = (spring_state *)ps_system_state(s);
     if (!e->full || e->row0 != 0)
-        return ps__fail(e->world, PS_ERR_INVALID_ARG, "spring: needs the whole state at once");
+        return ps_fail(e->world, PS_ERR_INVALID_ARG, "spring: needs the whole state at once");
     if (st->dirty) sync(st, e->world);
     if (st->n == 0) return PS_OK;
     if ((size_t)st->max_row >= e->n) {
@@ -232,7 +223,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
         st->dirty = RECHECK;
         sync(st, e->world);
         if (st->n && (size_t)st->max_row >= e->n)
-            return ps__fail(e->world, PS_ERR_INVALID_ARG, "spring: rows out of range");
+            return ps_fail(e->world, PS_ERR_INVALID_ARG, "spring: rows out of range");
     }
     const spring_hot *sp = st->hot;
     const ps_vec3 *x = e->x, *v = e->v;
@@ -243,9 +234,9 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
     for (size_t k = 0; k < n; k++) {
         const uint32_t a = sp[k].a, b = sp[k].b;
         ps_vec3 fa;
-        if (!ps__spring_force(x[a].x - x[b].x, x[a].y - x[b].y, x[a].z - x[b].z, v[a].x - v[b].x,
-                              v[a].y - v[b].y, v[a].z - v[b].z, sp[k].ks, sp[k].kd, sp[k].rest,
-                              wgt, &fa))
+        if (!ps_spring_force(x[a].x - x[b].x, x[a].y - x[b].y, x[a].z - x[b].z, v[a].x - v[b].x,
+                             v[a].y - v[b].y, v[a].z - v[b].z, sp[k].ks, sp[k].kd, sp[k].rest,
+                             wgt, &fa))
             continue; /* zero length: no direction, no force */
         const ps_real fx = fa.x, fy = fa.y, fz = fa.z;
         if (g[a] & grp) {
@@ -265,8 +256,8 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
 static ps_real energy(const ps_system *s, const ps_world *w) {
     spring_state *st = (spring_state *)ps_system_state(s);
     sync(st, w);
-    const ps_vec3 *x = W_X(w);
-    const uint32_t *g = W_GROUPS(w), grp = ps_system_group(s);
+    const ps_vec3 *x = ps_world_positions((ps_world *)w);
+    const uint32_t *g = ps_world_groups(w), grp = ps_system_group(s);
     ps_real e = 0;
     for (size_t k = 0; k < st->n; k++) {
         const spring_hot *p = &st->hot[k];
@@ -287,7 +278,7 @@ static void on_despawn(ps_system *s, ps_world *w, ps_id id, size_t row) {
         return;
     }
     st->log[st->nlog].gone = (uint32_t)row;
-    st->log[st->nlog].last = (uint32_t)(w->count - 1);
+    st->log[st->nlog].last = (uint32_t)(ps_world_count(w) - 1);
     st->nlog++;
     st->dirty = LOGGED;
 }
@@ -320,8 +311,8 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
     const size_t rec = 2 * 8 + 3 * sizeof(ps_real);
     if (in->error || version != SPRING_SNAPSHOT_VERSION || n > (uint64_t)(in->len - in->pos) / rec) {
         in->error = 1;
-        return ps__fail(w, PS_ERR_CORRUPT, "spring: snapshot table is damaged or of another "
-                        "version");
+        return ps_fail(w, PS_ERR_CORRUPT, "spring: snapshot table is damaged or of another "
+                       "version");
     }
     st->n = 0;
     uint32_t mx = 0;
@@ -336,13 +327,13 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
         if (in->error || a == PS_NULL_ID || b == PS_NULL_ID || a == b || !param_ok(ks) ||
             !param_ok(kd) || !param_ok(rest)) {
             in->error = 1;
-            return ps__fail(w, PS_ERR_CORRUPT, "spring: snapshot spring %zu is damaged", k);
+            return ps_fail(w, PS_ERR_CORRUPT, "spring: snapshot spring %zu is damaged", k);
         }
         uint32_t ra, rb;
         if (!resolve(w, a, &ra) || !resolve(w, b, &rb)) {
             in->error = 1;
-            return ps__fail(w, PS_ERR_CORRUPT, "spring: snapshot spring %zu names a particle the "
-                            "snapshot does not hold", k);
+            return ps_fail(w, PS_ERR_CORRUPT, "spring: snapshot spring %zu names a particle the "
+                           "snapshot does not hold", k);
         }
         st->ids[2 * k] = a;
         st->ids[2 * k + 1] = b;
@@ -389,7 +380,7 @@ ps_status ps_add_springs(ps_world *w, const ps_spring_def *def, ps_system **out)
 
 #define GET_STATE(s, st)                                                                    \
     spring_state *st = state_of(s);                                                        \
-    if (!st) return s ? ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a spring system") \
+    if (!st) return s ? ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "not a spring system") \
                       : PS_ERR_INVALID_ARG
 
 /* ks/kd: arrays of n, or NULL when `uniform` (then ks1/kd1 for all). */
@@ -403,42 +394,42 @@ static ps_status add_impl(ps_system *s, size_t n, const ps_id *pairs, const ps_r
         if (out_first) *out_first = st->n;
         return PS_OK;
     }
-    if (!pairs) return ps__fail(w, PS_ERR_INVALID_ARG, "spring: pairs is NULL");
-    if (!uniform && (!ks || !kd)) return ps__fail(w, PS_ERR_INVALID_ARG, "spring: ks or kd is NULL");
-    const ps_vec3 *x = W_X(w);
+    if (!pairs) return ps_fail(w, PS_ERR_INVALID_ARG, "spring: pairs is NULL");
+    if (!uniform && (!ks || !kd)) return ps_fail(w, PS_ERR_INVALID_ARG, "spring: ks or kd is NULL");
+    const ps_vec3 *x = ps_world_positions((ps_world *)w);
     /* everything is checked before anything is written */
     for (size_t i = 0; i < n; i++) {
         ps_id a = pairs[2 * i], b = pairs[2 * i + 1];
         ps_real k = ks ? ks[i] : ks1, d = kd ? kd[i] : kd1;
         uint32_t ra, rb;
         if (a == b && a != PS_NULL_ID)
-            return ps__fail(w, PS_ERR_INVALID_ARG,
-                            "spring %zu: joins particle %llu to itself", i, (unsigned long long)a);
+            return ps_fail(w, PS_ERR_INVALID_ARG,
+                           "spring %zu: joins particle %llu to itself", i, (unsigned long long)a);
         if (!resolve(w, a, &ra))
-            return ps__fail(w, PS_ERR_STALE_ID, "spring %zu: id a = %llu is not a live particle",
-                            i, (unsigned long long)a);
+            return ps_fail(w, PS_ERR_STALE_ID, "spring %zu: id a = %llu is not a live particle",
+                           i, (unsigned long long)a);
         if (!resolve(w, b, &rb))
-            return ps__fail(w, PS_ERR_STALE_ID, "spring %zu: id b = %llu is not a live particle",
-                            i, (unsigned long long)b);
+            return ps_fail(w, PS_ERR_STALE_ID, "spring %zu: id b = %llu is not a live particle",
+                           i, (unsigned long long)b);
         if (!param_ok(k))
-            return ps__fail(w, PS_ERR_INVALID_ARG, "spring %zu: ks must be finite and >= 0, got %g",
-                            i, PS_RV(k));
+            return ps_fail(w, PS_ERR_INVALID_ARG, "spring %zu: ks must be finite and >= 0, got %g",
+                           i, PS_RV(k));
         if (!param_ok(d))
-            return ps__fail(w, PS_ERR_INVALID_ARG, "spring %zu: kd must be finite and >= 0, got %g",
-                            i, PS_RV(d));
+            return ps_fail(w, PS_ERR_INVALID_ARG, "spring %zu: kd must be finite and >= 0, got %g",
+                           i, PS_RV(d));
         if (rest && !param_ok(rest[i]))
-            return ps__fail(w, PS_ERR_INVALID_ARG,
-                            "spring %zu: rest must be finite and >= 0, got %g", i, PS_RV(rest[i]));
+            return ps_fail(w, PS_ERR_INVALID_ARG,
+                           "spring %zu: rest must be finite and >= 0, got %g", i, PS_RV(rest[i]));
         if (!rest) {
             ps_real lx = x[ra].x - x[rb].x, ly = x[ra].y - x[rb].y, lz = x[ra].z - x[rb].z;
             ps_real len = PS_SQRT(lx * lx + ly * ly + lz * lz);
             if (!PS_ISFINITE(len))
-                return ps__fail(w, PS_ERR_INVALID_ARG,
-                                "spring %zu: the current length is not finite", i);
+                return ps_fail(w, PS_ERR_INVALID_ARG,
+                               "spring %zu: the current length is not finite", i);
         }
     }
     if (n > 0x7FFFFFFFu - st->n)
-        return ps__fail(w, PS_ERR_CAPACITY, "spring: too many springs");
+        return ps_fail(w, PS_ERR_CAPACITY, "spring: too many springs");
     ps_status rc = ensure(st, w, st->n + n);
     if (rc != PS_OK) return rc;
     size_t first = st->n;
@@ -484,18 +475,18 @@ ps_status ps_springs_remove(ps_system *s, size_t n, const size_t *indices) {
     ps_world *w = ps_system_world(s);
     sync(st, w);
     if (n == 0) return PS_OK;
-    if (!indices) return ps__fail(w, PS_ERR_INVALID_ARG, "spring: indices is NULL");
+    if (!indices) return ps_fail(w, PS_ERR_INVALID_ARG, "spring: indices is NULL");
     size_t i;
     ps_status rc = PS_OK;
     for (i = 0; i < n; i++) {
         size_t k = indices[i];
         if (k >= st->n) {
-            rc = ps__fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
-                          k, st->n);
+            rc = ps_fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
+                         k, st->n);
             break;
         }
         if (st->hot[k].a & ROW_MARK) {
-            rc = ps__fail(w, PS_ERR_INVALID_ARG, "spring: index %zu appears twice", k);
+            rc = ps_fail(w, PS_ERR_INVALID_ARG, "spring: index %zu appears twice", k);
             break;
         }
         st->hot[k].a |= ROW_MARK;
@@ -532,12 +523,12 @@ ps_status ps_springs_set(ps_system *s, size_t index, ps_real ks, ps_real kd, ps_
     ps_world *w = ps_system_world(s);
     sync(st, w);
     if (index >= st->n)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
-                        index, st->n);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
+                       index, st->n);
     if (!param_ok(ks) || !param_ok(kd) || !param_ok(rest))
-        return ps__fail(w, PS_ERR_INVALID_ARG,
-                        "spring: ks, kd and rest must be finite and >= 0, got %g, %g, %g",
-                        PS_RV(ks), PS_RV(kd), PS_RV(rest));
+        return ps_fail(w, PS_ERR_INVALID_ARG,
+                       "spring: ks, kd and rest must be finite and >= 0, got %g, %g, %g",
+                       PS_RV(ks), PS_RV(kd), PS_RV(rest));
     st->hot[index].ks = ks;
     st->hot[index].kd = kd;
     st->hot[index].rest = rest;
@@ -574,8 +565,8 @@ ps_status ps_springs_read(ps_system *s, size_t first, size_t n, ps_id *pairs, ps
     ps_world *w = ps_system_world(s);
     sync(st, w);
     if (first > st->n || n > st->n - first)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "spring: springs %zu .. %zu + %zu are out of range "
-                        "(%zu springs)", first, first, n, st->n);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "spring: springs %zu .. %zu + %zu are out of range "
+                       "(%zu springs)", first, first, n, st->n);
     for (size_t i = 0; i < n; i++) {
         const spring_hot *p = &st->hot[first + i];
         if (pairs) {
@@ -602,12 +593,12 @@ ps_status ps_springs_get(ps_system *s, size_t index, ps_spring *out) {
 ps_status ps_springs_length(ps_system *s, size_t index, ps_real *out) {
     GET_STATE(s, st);
     ps_world *w = ps_system_world(s);
-    if (!out) return ps__fail(w, PS_ERR_INVALID_ARG, "spring: out is NULL");
+    if (!out) return ps_fail(w, PS_ERR_INVALID_ARG, "spring: out is NULL");
     sync(st, w);
     if (index >= st->n)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
-                        index, st->n);
-    const ps_vec3 *x = W_X(w);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "spring: index %zu is out of range (%zu springs)",
+                       index, st->n);
+    const ps_vec3 *x = ps_world_positions((ps_world *)w);
     const spring_hot *p = &st->hot[index];
     ps_real lx = x[p->a].x - x[p->b].x, ly = x[p->a].y - x[p->b].y, lz = x[p->a].z - x[p->b].z;
     *out = PS_SQRT(lx * lx + ly * ly + lz * lz);

@@ -2,7 +2,8 @@
  * (spring_*.c: -DPS_NO_SPRING and the MCU plugin list treat it with spring.c). Public API
  * of spring.h and world.h only: each builder checks everything, reserves particles and
  * springs first, then spawns and connects, so that a failure leaves nothing behind. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 /* -DPS_NO_SPRING_BUILDERS (firmware builds, spring.h): the spring force without its
  * builders: none of this is compiled. */
@@ -12,16 +13,16 @@ static int finite_nonneg(ps_real v) { return PS_ISFINITE(v) && v >= 0; }
 
 static ps_status check_springs(ps_world *w, ps_system *springs) {
     if (!springs || ps_system_class_of(springs) != &ps_spring_class)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "springs must be a spring system");
+        return ps_fail(w, PS_ERR_INVALID_ARG, "springs must be a spring system");
     if (ps_system_world(springs) != w)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "the spring system belongs to another world");
+        return ps_fail(w, PS_ERR_INVALID_ARG, "the spring system belongs to another world");
     return PS_OK;
 }
 
 /* Room for n more particles and m more springs, before anything is spawned. */
 static ps_status reserve(ps_world *w, ps_system *springs, size_t n, size_t m) {
     if (n > 0x7FFFFFFFu - ps_world_count(w))
-        return ps__fail(w, PS_ERR_CAPACITY, "too many particles");
+        return ps_fail(w, PS_ERR_CAPACITY, "too many particles");
     ps_status st = ps_world_reserve(w, ps_world_count(w) + n);
     if (st != PS_OK) return st;
     return ps_springs_reserve(springs, ps_springs_count(springs) + m);
@@ -30,14 +31,14 @@ static ps_status reserve(ps_world *w, ps_system *springs, size_t n, size_t m) {
 /* Undo after an unexpected failure: drop the springs from `first`, despawn the ids. */
 static ps_status undo(ps_world *w, ps_system *springs, size_t first, const ps_id *ids,
                       size_t spawned, ps_status st) {
-    char msg[PS_ERR_MAX];
-    memcpy(msg, w->err, sizeof msg);
+    char msg[PS_ERROR_MAX];
+    ps_world_save_error(w, msg, sizeof msg);
     while (ps_springs_count(springs) > first) {
         size_t last = ps_springs_count(springs) - 1;
         ps_springs_remove(springs, 1, &last);
     }
     ps_despawn_batch(w, spawned, ids);
-    memcpy(w->err, msg, sizeof msg);
+    ps_world_set_error(w, msg);
     return st;
 }
 
@@ -59,19 +60,19 @@ ps_status ps_chain(ps_world *w, ps_system *springs, size_t n, const ps_vec3 *sta
     ps_status st = check_springs(w, springs);
     if (st != PS_OK) return st;
     if (n < 2 || n > 0x7FFFFFFFu)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: n must be in [2, 2^31), got %zu", n);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: n must be in [2, 2^31), got %zu", n);
     if (!start || !end || !out_ids)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: start, end and out_ids must not be NULL");
-    if (!ps__vec_finite(start) || !ps__vec_finite(end))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: start and end must be finite");
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: start, end and out_ids must not be NULL");
+    if (!ps_vec_finite(start) || !ps_vec_finite(end))
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: start and end must be finite");
     if (start->x == end->x && start->y == end->y && start->z == end->z)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: start and end are the same point");
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: start and end are the same point");
     if (!finite_nonneg(ks) || !finite_nonneg(kd))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: ks and kd must be finite and >= 0, got %g "
-                        "and %g", PS_RV(ks), PS_RV(kd));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: ks and kd must be finite and >= 0, got %g "
+                       "and %g", PS_RV(ks), PS_RV(kd));
     if (!PS_ISFINITE(mass) || !(mass > 0))
-        return ps__fail(w, PS_ERR_INVALID_ARG, "chain: mass must be finite and > 0, got %g",
-                        PS_RV(mass));
+        return ps_fail(w, PS_ERR_INVALID_ARG, "chain: mass must be finite and > 0, got %g",
+                       PS_RV(mass));
     /* Every spring's current length must be finite before anything is spawned (the
      * springs take it as their rest length, in the same arithmetic): spawning and then
      * despawning would still change the world (slot generations). */
@@ -79,8 +80,8 @@ ps_status ps_chain(ps_world *w, ps_system *springs, size_t n, const ps_vec3 *sta
         ps_vec3 a = chain_point(start, end, k, n), b = chain_point(start, end, k + 1, n);
         ps_real lx = a.x - b.x, ly = a.y - b.y, lz = a.z - b.z;
         if (!PS_ISFINITE(PS_SQRT(lx * lx + ly * ly + lz * lz)))
-            return ps__fail(w, PS_ERR_INVALID_ARG,
-                            "chain: spring %zu: the current length is not finite", k);
+            return ps_fail(w, PS_ERR_INVALID_ARG,
+                           "chain: spring %zu: the current length is not finite", k);
     }
     st = reserve(w, springs, n, n - 1);
     if (st != PS_OK) return st;
@@ -122,38 +123,38 @@ ps_cloth_def ps_cloth_def_default(void) {
 }
 
 static ps_status check_cloth(const ps_cloth_def *d, char *msg, size_t n) {
-    if (!d) { ps__format(msg, n, "cloth: def is NULL"); return PS_ERR_INVALID_ARG; }
+    if (!d) { ps_format(msg, n, "cloth: def is NULL"); return PS_ERR_INVALID_ARG; }
     if (d->nx < 2 || d->ny < 2) {
-        ps__format(msg, n, "cloth: nx and ny must be >= 2, got %u x %u", (unsigned)d->nx,
-                   (unsigned)d->ny);
+        ps_format(msg, n, "cloth: nx and ny must be >= 2, got %u x %u", (unsigned)d->nx,
+                  (unsigned)d->ny);
         return PS_ERR_INVALID_ARG;
     }
     if ((uint64_t)d->nx * d->ny > 0x7FFFFFFFu / 8u) {
-        ps__format(msg, n, "cloth: %u x %u particles is too many", (unsigned)d->nx, (unsigned)d->ny);
+        ps_format(msg, n, "cloth: %u x %u particles is too many", (unsigned)d->nx, (unsigned)d->ny);
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->spacing) || !(d->spacing > 0)) {
-        ps__format(msg, n, "cloth: spacing must be finite and > 0, got %g", PS_RV(d->spacing));
+        ps_format(msg, n, "cloth: spacing must be finite and > 0, got %g", PS_RV(d->spacing));
         return PS_ERR_INVALID_ARG;
     }
-    if (!ps__vec_finite(&d->origin) || !ps__vec_finite(&d->u) || !ps__vec_finite(&d->v)) {
-        ps__format(msg, n, "cloth: origin, u and v must be finite");
+    if (!ps_vec_finite(&d->origin) || !ps_vec_finite(&d->u) || !ps_vec_finite(&d->v)) {
+        ps_format(msg, n, "cloth: origin, u and v must be finite");
         return PS_ERR_INVALID_ARG;
     }
     ps_real cx = d->u.y * d->v.z - d->u.z * d->v.y, cy = d->u.z * d->v.x - d->u.x * d->v.z,
             cz = d->u.x * d->v.y - d->u.y * d->v.x;
     if (cx == 0 && cy == 0 && cz == 0) {
-        ps__format(msg, n, "cloth: u and v must be non-zero and not parallel");
+        ps_format(msg, n, "cloth: u and v must be non-zero and not parallel");
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->mass) || !(d->mass > 0)) {
-        ps__format(msg, n, "cloth: mass must be finite and > 0, got %g", PS_RV(d->mass));
+        ps_format(msg, n, "cloth: mass must be finite and > 0, got %g", PS_RV(d->mass));
         return PS_ERR_INVALID_ARG;
     }
     for (int k = 0; k < 3; k++)
         if (!finite_nonneg(d->ks[k]) || !finite_nonneg(d->kd[k])) {
-            ps__format(msg, n, "cloth: ks[%d] and kd[%d] must be finite and >= 0, got %g and %g",
-                       k, k, PS_RV(d->ks[k]), PS_RV(d->kd[k]));
+            ps_format(msg, n, "cloth: ks[%d] and kd[%d] must be finite and >= 0, got %g and %g",
+                      k, k, PS_RV(d->ks[k]), PS_RV(d->kd[k]));
             return PS_ERR_INVALID_ARG;
         }
     return PS_OK;
@@ -183,10 +184,10 @@ ps_status ps_cloth(ps_world *w, ps_system *springs, const ps_cloth_def *d, ps_id
     if (!w) return PS_ERR_INVALID_ARG;
     ps_status st = check_springs(w, springs);
     if (st != PS_OK) return st;
-    char msg[PS_ERR_MAX - 8];
+    char msg[PS_ERROR_MAX - 8];
     st = check_cloth(d, msg, sizeof msg);
-    if (st != PS_OK) return ps__fail(w, st, "%s", msg);
-    if (!out_ids) return ps__fail(w, PS_ERR_INVALID_ARG, "cloth: out_ids must not be NULL");
+    if (st != PS_OK) return ps_fail(w, st, "%s", msg);
+    if (!out_ids) return ps_fail(w, PS_ERR_INVALID_ARG, "cloth: out_ids must not be NULL");
     const size_t nx = d->nx, ny = d->ny, np = nx * ny, m = ps_cloth_spring_count(d);
     st = reserve(w, springs, np, m);
     if (st != PS_OK) return st;

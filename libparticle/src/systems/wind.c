@@ -1,6 +1,7 @@
 /* Wind: F = k (w - v), a particle dragged by air that moves at velocity w. With a
  * uniform w it is linear (folded into the integrator's pass). */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 ps_wind_def ps_wind_def_default(void) {
     ps_wind_def d;
@@ -13,12 +14,12 @@ ps_wind_def ps_wind_def_default(void) {
 
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_wind_def *d = (const ps_wind_def *)def;
-    if (!ps__vec_finite(&d->velocity)) {
-        ps__format(msg, n, "velocity must be finite");
+    if (!ps_vec_finite(&d->velocity)) {
+        ps_format(msg, n, "velocity must be finite");
         return PS_ERR_INVALID_ARG;
     }
     if (!PS_ISFINITE(d->k) || d->k < 0) {
-        ps__format(msg, n, "k must be finite and >= 0, got %g", PS_RV(d->k));
+        ps_format(msg, n, "k must be finite and >= 0, got %g", PS_RV(d->k));
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;

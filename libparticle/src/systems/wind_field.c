@@ -1,7 +1,8 @@
 /* The wind_field system: F = k (w(x, t) - v) with w a sum of field terms (field.h). The
  * field math is in wind_sample.c; this file keeps the term table (world memory, grid
  * values copied) and evaluates the force on blocks of rows. */
-#include "../core/internal.h"
+#include "particle/particle.h"
+#include "particle/plugin.h"
 
 #if !defined(PS_NO_WIND) && !defined(PS_NO_WIND_FIELD)
 
@@ -25,12 +26,12 @@ ps_wind_field_def ps_wind_field_def_default(void) {
     return d;
 }
 
-static size_t table_bytes(uint32_t cap) { return ps__align_up(sizeof(wf_state) + cap * sizeof(ps_field_def), 64); }
+static size_t table_bytes(uint32_t cap) { return ps_align_up(sizeof(wf_state) + cap * sizeof(ps_field_def), 64); }
 
 size_t ps_wind_field_arena_bytes(uint32_t max_terms, size_t grid_nodes) {
     if (max_terms > WF_MAX_TERMS) max_terms = WF_MAX_TERMS;
     /* each grid term's values are one allocation, rounded up to 64 bytes */
-    return table_bytes(max_terms) + ps__align_up(grid_nodes * sizeof(ps_vec3), 64) + 64 * (size_t)max_terms;
+    return table_bytes(max_terms) + ps_align_up(grid_nodes * sizeof(ps_vec3), 64) + 64 * (size_t)max_terms;
 }
 
 static wf_state *state_of(const ps_system *s) {
@@ -41,11 +42,11 @@ static wf_state *state_of(const ps_system *s) {
 static ps_status validate(const void *def, char *msg, size_t n) {
     const ps_wind_field_def *d = (const ps_wind_field_def *)def;
     if (!PS_ISFINITE(d->k) || d->k < 0) {
-        ps__format(msg, n, "k must be finite and >= 0, got %g", PS_RV(d->k));
+        ps_format(msg, n, "k must be finite and >= 0, got %g", PS_RV(d->k));
         return PS_ERR_INVALID_ARG;
     }
     if (d->max_terms < 1 || d->max_terms > WF_MAX_TERMS) {
-        ps__format(msg, n, "max_terms must be in [1, %u], got %lu", WF_MAX_TERMS, (unsigned long)d->max_terms);
+        ps_format(msg, n, "max_terms must be in [1, %u], got %lu", WF_MAX_TERMS, (unsigned long)d->max_terms);
         return PS_ERR_INVALID_ARG;
     }
     return PS_OK;
@@ -55,9 +56,9 @@ static ps_status create(ps_system *s, ps_world *w) {
     const ps_wind_field_def *d = (const ps_wind_field_def *)ps_system_params(s);
     wf_state *st = (wf_state *)ps_world_alloc(w, table_bytes(d->max_terms), 64);
     if (!st)
-        return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                        "wind_field: no memory for the term table (arena worlds: add "
-                        "ps_wind_field_arena_bytes() to def.arena_extra)");
+        return ps_fail(w, ps_world_out_of_memory(w),
+                       "wind_field: no memory for the term table (arena worlds: add "
+                       "ps_wind_field_arena_bytes() to def.arena_extra)");
     memset(st, 0, table_bytes(d->max_terms));
     st->cap = d->max_terms;
     st->terms = (ps_field_def *)(void *)(st + 1);
@@ -89,27 +90,27 @@ static ps_status on_params(ps_system *s, ps_world *w) {
     wf_state *st = (wf_state *)ps_system_state(s);
     const ps_wind_field_def *d = (const ps_wind_field_def *)ps_system_params(s);
     if (d->max_terms != st->cap)
-        return ps__fail(w, PS_ERR_INVALID_ARG, "wind_field: max_terms is fixed at creation (%lu)",
-                        (unsigned long)st->cap);
+        return ps_fail(w, PS_ERR_INVALID_ARG, "wind_field: max_terms is fixed at creation (%lu)",
+                       (unsigned long)st->cap);
     return PS_OK;
 }
 
 /* appends a checked copy of f (a grid's values copied into world memory) */
 static ps_status append(ps_system *s, wf_state *st, const ps_field_def *f) {
     ps_world *w = ps_system_world(s);
-    char msg[PS_ERR_MAX];
+    char msg[PS_ERROR_MAX];
     ps_status r = ps_field_check(f, msg, sizeof msg);
-    if (r != PS_OK) return ps__fail(w, r, "wind_field: %s", msg);
+    if (r != PS_OK) return ps_fail(w, r, "wind_field: %s", msg);
     if (st->count >= st->cap)
-        return ps__fail(w, PS_ERR_CAPACITY, "wind_field: the table is full (max_terms %lu)",
-                        (unsigned long)st->cap);
+        return ps_fail(w, PS_ERR_CAPACITY, "wind_field: the table is full (max_terms %lu)",
+                       (unsigned long)st->cap);
     ps_field_def t = *f;
     if (t.kind == PS_FIELD_GRID) {
         const size_t bytes = nodes_of(f) * sizeof(ps_vec3);
         ps_vec3 *v = (ps_vec3 *)ps_world_alloc(w, bytes, 64);
         if (!v)
-            return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                            "wind_field: no memory for the grid values");
+            return ps_fail(w, ps_world_out_of_memory(w),
+                           "wind_field: no memory for the grid values");
         memcpy(v, f->values, bytes);
         t.values = v;
     } else {
@@ -123,7 +124,7 @@ static ps_status append(ps_system *s, wf_state *st, const ps_field_def *f) {
 ps_status ps_wind_field_add(ps_system *s, const ps_field_def *term) {
     wf_state *st = state_of(s);
     if (!st) return PS_ERR_INVALID_ARG;
-    if (!term) return ps__fail(ps_system_world(s), PS_ERR_INVALID_ARG, "wind_field: NULL term");
+    if (!term) return ps_fail(ps_system_world(s), PS_ERR_INVALID_ARG, "wind_field: NULL term");
     return append(s, st, term);
 }
 
@@ -153,7 +154,7 @@ static ps_status apply(ps_system *s, const ps_eval *e) {
         const size_t m = e->n - b < WF_BLOCK ? e->n - b : WF_BLOCK;
         ps_status r = ps_field_sample(st->terms, st->count, e->t, m, e->x + b, wbuf);
         if (r != PS_OK)
-            return ps__fail(e->world, r, "wind_field: a user field failed (%s)", ps_status_str(r));
+            return ps_fail(e->world, r, "wind_field: a user field failed (%s)", ps_status_str(r));
         for (size_t i = 0; i < m; i++) {
             if (!(e->groups[b + i] & e->group)) continue;
             ps_vec3 *f = &e->f[b + i];
@@ -185,8 +186,8 @@ static ps_status save(const ps_system *s, const ps_world *w, ps_writer *out) {
     const wf_state *st = (const wf_state *)ps_system_state(s);
     for (uint32_t i = 0; i < st->count; i++)
         if (st->terms[i].kind == PS_FIELD_USER)
-            return ps__fail((ps_world *)(uintptr_t)w, PS_ERR_UNSUPPORTED,
-                            "wind_field: a user field (a C callback) cannot be saved in a snapshot");
+            return ps_fail((ps_world *)(uintptr_t)w, PS_ERR_UNSUPPORTED,
+                           "wind_field: a user field (a C callback) cannot be saved in a snapshot");
     ps_write_u32(out, WF_SNAPSHOT_VERSION);
     ps_write_u32(out, st->count);
     for (uint32_t i = 0; i < st->count; i++) {
@@ -249,12 +250,12 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
             ps_vec3 *v = (ps_vec3 *)ps_world_alloc(w, bytes, 64);
             if (!v) {
                 clear(st, w);
-                return ps__fail(w, w->arena ? PS_ERR_CAPACITY : PS_ERR_NOMEM,
-                                "wind_field: no memory for the snapshot's grid values");
+                return ps_fail(w, ps_world_out_of_memory(w),
+                               "wind_field: no memory for the snapshot's grid values");
             }
             for (size_t j = 0; j < nodes_of(&f); j++) v[j] = read_vec(in);
             f.values = v;
-            char msg[PS_ERR_MAX];
+            char msg[PS_ERROR_MAX];
             if (in->error || ps_field_check(&f, msg, sizeof msg) != PS_OK) {
                 ps_world_free(w, v, bytes);
                 goto bad;
@@ -262,7 +263,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
             st->terms[st->count++] = f;
             continue;
         }
-        char msg[PS_ERR_MAX];
+        char msg[PS_ERROR_MAX];
         if (ps_field_check(&f, msg, sizeof msg) != PS_OK) goto bad;
         st->terms[st->count++] = f;
     }
@@ -270,7 +271,7 @@ static ps_status load(ps_system *s, ps_world *w, ps_reader *in) {
 bad:
     in->error = 1;
     clear(st, w);
-    return ps__fail(w, PS_ERR_CORRUPT, "wind_field: snapshot state is damaged or of another version");
+    return ps_fail(w, PS_ERR_CORRUPT, "wind_field: snapshot state is damaged or of another version");
 }
 #endif /* PS_NO_SNAPSHOT */
 
