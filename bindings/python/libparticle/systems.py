@@ -22,6 +22,7 @@ Parameters that are not plain fields of the def (arrays, tables) override
 ``_make_def`` and/or ``_on_attach``.
 """
 import copy
+import difflib
 import inspect
 import pickle
 import threading
@@ -195,6 +196,23 @@ class System:
         name = cls.__dict__.get("_cname")
         if name:
             _BY_CNAME.setdefault(name, cls)
+
+    #: public instance attributes a subclass sets besides its Params and properties
+    #: (PythonForce: fn, t); any other public name is refused (__setattr__)
+    _attrs = ()
+
+    def __setattr__(self, name, value):
+        # a misspelt parameter (plane.restitutoin = 0.9) is an error, not a new attribute
+        # that does nothing; private names (_...) are the class's own business
+        if (not name.startswith("_") and name not in type(self)._attrs
+                and not hasattr(type(self), name)):
+            known = sorted(n for n in set(dir(type(self))) | set(type(self)._attrs)
+                           if not n.startswith("_"))
+            near = difflib.get_close_matches(name, known, n=1)
+            raise AttributeError("%s has no attribute %r%s" % (
+                type(self).__name__, name, " (did you mean %r?)" % near[0] if near else ""),
+                name=name, obj=self)
+        object.__setattr__(self, name, value)
 
     def __init__(self, *, weight=1.0, group=GROUP_ALL, enabled=True):
         self._params = {}
@@ -551,6 +569,7 @@ class PythonForce(System):
     """
 
     _cname = "python_force"  # the name of lp_python_force_class() (csrc/10_python_force.c)
+    _attrs = ("fn", "t")
 
     def __init__(self, fn, **kw):
         if not callable(fn):
