@@ -11,7 +11,9 @@
  * - the API contract of spring.h: bad input rejected with nothing changed, |l| = 0 gives
  *   no force and no NaN, a despawn removes exactly the springs of that particle.
  * Each test says its tolerance and why. Double and float builds: TOL(double, float). */
+#include <float.h>
 #include <stdint.h>
+#include <string.h>
 #include "check.h"
 
 #ifdef PS_NO_SPRING
@@ -1066,6 +1068,43 @@ TEST(save_load_continue) {
 }
 #endif
 
+/* A cloth whose positions or spring lengths overflow is refused before anything is
+ * spawned: the world is unchanged down to its slot generations (the whole snapshot is
+ * compared; spawning and despawning again would bump them). Reference: the all-or-nothing
+ * contract of every builder (spring.h). */
+#if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
+static unsigned char cloth_snap[2][8 * 1024];
+TEST(cloth_overflow_refused_unchanged) {
+    ps_world *w = mk("verlet", 64);
+    ps_system *s = springs(w, 64);
+    ps_vec3 p = v3(0, 0, 0);
+    ps_id one;
+    CHECK_OK(ps_spawn(w, &p, NULL, 1, &one));
+    size_t n0 = 0, n1 = 0;
+    CHECK_OK(ps_world_save(w, cloth_snap[0], sizeof cloth_snap[0], &n0));
+#ifdef PS_FLOAT
+    const ps_real big = (ps_real)FLT_MAX;
+#else
+    const ps_real big = (ps_real)DBL_MAX;
+#endif
+    ps_id ids[16];
+    for (int c = 0; c < 2; c++) {
+        ps_cloth_def d = ps_cloth_def_default();
+        d.nx = d.ny = 3;
+        /* c = 0: the third column's position 2 * spacing overflows; c = 1: the positions
+         * are finite but a spring's squared length overflows */
+        d.spacing = c == 0 ? big / (ps_real)1.5 : (ps_real)sqrt((double)big) * 2;
+        CHECK_STATUS(ps_cloth(w, s, &d, ids, NULL, NULL), PS_ERR_INVALID_ARG);
+        CHECK(ERROR_SAYS(w, c == 0 ? "position" : "length"), "case %d: message '%s'", c,
+              ps_world_last_error(w));
+        CHECK_OK(ps_world_save(w, cloth_snap[1], sizeof cloth_snap[1], &n1));
+        CHECK(n1 == n0 && memcmp(cloth_snap[0], cloth_snap[1], n0) == 0,
+              "case %d: the refused cloth changed the world", c);
+    }
+    test_world_free(w);
+}
+#endif
+
 int main(void) {
     RUN(damped_spring_closed_form);
     RUN(chain_normal_modes);
@@ -1101,8 +1140,10 @@ int main(void) {
 #endif
 #if !defined(PS_NO_SNAPSHOT) && !defined(PS_NO_SPRING_BUILDERS)
     RUN(save_load_continue);
+    RUN(cloth_overflow_refused_unchanged);
 #else
     SKIP(save_load_continue, "compiled out (PS_NO_SNAPSHOT or PS_NO_SPRING_BUILDERS)");
+    SKIP(cloth_overflow_refused_unchanged, "compiled out (PS_NO_SNAPSHOT or PS_NO_SPRING_BUILDERS)");
 #endif
     END();
 }

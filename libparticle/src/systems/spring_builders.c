@@ -179,6 +179,67 @@ static int pinned_at(unsigned pin, size_t i, size_t j, size_t nx, size_t ny) {
            ((pin & PS_PIN_RIGHT_EDGE) && right);
 }
 
+/* Particle (i, j) of the cloth. */
+static ps_vec3 cloth_point(const ps_cloth_def *d, size_t i, size_t j) {
+    const ps_real fi = (ps_real)i, fj = (ps_real)j;
+    ps_vec3 p;
+    p.x = d->origin.x + d->spacing * (fi * d->u.x + fj * d->v.x);
+    p.y = d->origin.y + d->spacing * (fi * d->u.y + fj * d->v.y);
+    p.z = d->origin.z + d->spacing * (fi * d->u.z + fj * d->v.z);
+    return p;
+}
+
+/* The springs of particle (i, j) as their first end, in a fixed order: up to six other
+ * ends (bi, bj) with their kind; returns how many. */
+typedef struct cloth_nb { size_t bi, bj; int kind; } cloth_nb;
+static int cloth_springs_of(const ps_cloth_def *d, size_t i, size_t j, cloth_nb out[6]) {
+    const size_t nx = d->nx, ny = d->ny;
+    struct { int ok, di, dj, kind; } nb[6] = {
+        {i + 1 < nx, 1, 0, PS_CLOTH_STRUCTURAL},
+        {j + 1 < ny, 0, 1, PS_CLOTH_STRUCTURAL},
+        {d->shear && i + 1 < nx && j + 1 < ny, 1, 1, PS_CLOTH_SHEAR},
+        {d->shear && i >= 1 && j + 1 < ny, -1, 1, PS_CLOTH_SHEAR},
+        {d->bend && i + 2 < nx, 2, 0, PS_CLOTH_BEND},
+        {d->bend && j + 2 < ny, 0, 2, PS_CLOTH_BEND}};
+    int n = 0;
+    for (int q = 0; q < 6; q++) {
+        if (!nb[q].ok) continue;
+        out[n].bi = (size_t)((ptrdiff_t)i + nb[q].di);
+        out[n].bj = j + (size_t)nb[q].dj;
+        out[n].kind = nb[q].kind;
+        n++;
+    }
+    return n;
+}
+
+/* Every position and every spring's current length (the springs take it as their rest
+ * length, in the same arithmetic) must be finite before anything is spawned: spawning
+ * and then despawning would still change the world (slot generations). */
+static ps_status check_cloth_geometry(ps_world *w, const ps_cloth_def *d) {
+    for (size_t j = 0; j < d->ny; j++)
+        for (size_t i = 0; i < d->nx; i++) {
+            const ps_vec3 a = cloth_point(d, i, j);
+            if (!ps_vec_finite(&a))
+                return ps_fail(w, PS_ERR_INVALID_ARG, "cloth: particle (%zu, %zu): the position "
+                               "origin + spacing (i u + j v) is not finite", i, j);
+        }
+    for (size_t j = 0; j < d->ny; j++)
+        for (size_t i = 0; i < d->nx; i++) {
+            const ps_vec3 a = cloth_point(d, i, j);
+            cloth_nb nb[6];
+            const int n = cloth_springs_of(d, i, j, nb);
+            for (int q = 0; q < n; q++) {
+                const ps_vec3 b = cloth_point(d, nb[q].bi, nb[q].bj);
+                const ps_real lx = a.x - b.x, ly = a.y - b.y, lz = a.z - b.z;
+                if (!PS_ISFINITE(PS_SQRT(lx * lx + ly * ly + lz * lz)))
+                    return ps_fail(w, PS_ERR_INVALID_ARG, "cloth: the spring from particle "
+                                   "(%zu, %zu) to (%zu, %zu): the current length is not finite",
+                                   i, j, nb[q].bi, nb[q].bj);
+            }
+        }
+    return PS_OK;
+}
+
 ps_status ps_cloth(ps_world *w, ps_system *springs, const ps_cloth_def *d, ps_id *out_ids,
                    size_t *out_first_spring, size_t *out_nsprings) {
     if (!w) return PS_ERR_INVALID_ARG;
@@ -188,17 +249,15 @@ ps_status ps_cloth(ps_world *w, ps_system *springs, const ps_cloth_def *d, ps_id
     st = check_cloth(d, msg, sizeof msg);
     if (st != PS_OK) return ps_fail(w, st, "%s", msg);
     if (!out_ids) return ps_fail(w, PS_ERR_INVALID_ARG, "cloth: out_ids must not be NULL");
+    st = check_cloth_geometry(w, d);
+    if (st != PS_OK) return st;
     const size_t nx = d->nx, ny = d->ny, np = nx * ny, m = ps_cloth_spring_count(d);
     st = reserve(w, springs, np, m);
     if (st != PS_OK) return st;
     size_t first = ps_springs_count(springs);
     for (size_t j = 0; j < ny; j++)
         for (size_t i = 0; i < nx; i++) {
-            const ps_real fi = (ps_real)i, fj = (ps_real)j;
-            ps_vec3 p;
-            p.x = d->origin.x + d->spacing * (fi * d->u.x + fj * d->v.x);
-            p.y = d->origin.y + d->spacing * (fi * d->u.y + fj * d->v.y);
-            p.z = d->origin.z + d->spacing * (fi * d->u.z + fj * d->v.z);
+            const ps_vec3 p = cloth_point(d, i, j);
             size_t k = j * nx + i;
             st = ps_spawn(w, &p, NULL, d->mass, &out_ids[k]);
             if (st != PS_OK) return undo(w, springs, first, out_ids, k, st);
@@ -207,20 +266,12 @@ ps_status ps_cloth(ps_world *w, ps_system *springs, const ps_cloth_def *d, ps_id
         }
     for (size_t j = 0; j < ny; j++)
         for (size_t i = 0; i < nx; i++) {
-            /* the springs of particle (i, j) as a, in a fixed order */
             ps_id pair[2];
             pair[0] = out_ids[j * nx + i];
-            struct { int ok, di, dj, kind; } nb[6] = {
-                {i + 1 < nx, 1, 0, PS_CLOTH_STRUCTURAL},
-                {j + 1 < ny, 0, 1, PS_CLOTH_STRUCTURAL},
-                {d->shear && i + 1 < nx && j + 1 < ny, 1, 1, PS_CLOTH_SHEAR},
-                {d->shear && i >= 1 && j + 1 < ny, -1, 1, PS_CLOTH_SHEAR},
-                {d->bend && i + 2 < nx, 2, 0, PS_CLOTH_BEND},
-                {d->bend && j + 2 < ny, 0, 2, PS_CLOTH_BEND}};
-            for (int q = 0; q < 6; q++) {
-                if (!nb[q].ok) continue;
-                size_t bi = (size_t)((ptrdiff_t)i + nb[q].di), bj = j + (size_t)nb[q].dj;
-                pair[1] = out_ids[bj * nx + bi];
+            cloth_nb nb[6];
+            const int n = cloth_springs_of(d, i, j, nb);
+            for (int q = 0; q < n; q++) {
+                pair[1] = out_ids[nb[q].bj * nx + nb[q].bi];
                 st = ps_springs_add_uniform(springs, 1, pair, d->ks[nb[q].kind], d->kd[nb[q].kind],
                                             NULL);
                 if (st != PS_OK) return undo(w, springs, first, out_ids, np, st);
