@@ -336,8 +336,8 @@ clean:
 # The issue's goal: at most MCU_TEXT_GOAL bytes of .text for core + built-in integrators
 # + gravity, drag, wind (uniform, vortex and gust fields), springs, planes: the goal
 # configuration, MCU_GOAL_PLUGINS with MCU_GOAL_SWITCHES (make mcu-goal, which make mcu
-# runs). Measured 24576: met, 0 to spare (core 9472, integrators 1474, collide 6720,
-# spring 3752, wind 2532, gravity 418, drag 208; the neighbour grid, src/spatial, is not
+# runs). Measured 24542: met, 34 to spare (core 9472, integrators 1474, collide 6720,
+# spring 3752, wind 2498, gravity 418, drag 208; the neighbour grid, src/spatial, is not
 # part of it: none of these plugins uses it). The wind fields took about 2.2 KiB; the
 # room came from PS_NO_ERROR_TEXT (about 2.2 KiB of .text and 6 KiB of .rodata over the
 # goal plugins, and ps_vec_finite out of line in fixed-memory builds: 184 bytes of

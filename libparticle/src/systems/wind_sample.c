@@ -4,6 +4,7 @@
 #include <math.h>
 #include <string.h>
 #include "particle/field.h"
+#include "particle/plugin.h" /* ps_vec_finite, PS_ISFINITE */
 
 #ifdef PS_FLOAT
 #define F_SQRT sqrtf
@@ -18,7 +19,6 @@
 #else
 #define F_TRUNC(x) ((ps_real)(int64_t)(x))
 #endif
-#define F_FINITE(x) ((x) - (x) == (x) - (x))
 #define F_PI F_R(3.14159265358979323846)
 
 #if !defined(PS_NO_WIND) && !defined(PS_NO_WIND_FIELD)
@@ -45,19 +45,13 @@ static ps_status fail(char *msg, size_t n, ps_status st, const char *text) {
 }
 #define FAIL(st, text) return fail(msg, n, st, text)
 
-/* all three finite: a component times zero is 0 for a finite one and NaN for inf or NaN
- * (IEEE 754; the library is built without -ffast-math), so the sum is NaN unless all are */
-static int vfinite(const ps_vec3 *v) {
-    ps_real s = v->x * (ps_real)0 + v->y * (ps_real)0 + v->z * (ps_real)0;
-    return s == s;
-}
 
 static ps_status check_box(const ps_field_def *f, char *msg, size_t n, int grid) {
     const ps_real *lo = &f->lo.x, *hi = &f->hi.x;
     const uint32_t nn[3] = {f->nx, f->ny, f->nz};
-    if (!vfinite(&f->lo) || !vfinite(&f->hi)) FAIL(PS_ERR_INVALID_ARG, "field: lo and hi must be finite");
+    if (!ps_vec_finite(&f->lo) || !ps_vec_finite(&f->hi)) FAIL(PS_ERR_INVALID_ARG, "field: lo and hi must be finite");
     for (int a = 0; a < 3; a++)
-        if ((!(lo[a] < hi[a]) && !(grid && nn[a] == 1 && lo[a] <= hi[a])) || !F_FINITE(hi[a] - lo[a]))
+        if ((!(lo[a] < hi[a]) && !(grid && nn[a] == 1 && lo[a] <= hi[a])) || !PS_ISFINITE(hi[a] - lo[a]))
             FAIL(PS_ERR_INVALID_ARG, "field: lo must be < hi on every axis (and hi - lo finite)");
     return PS_OK;
 }
@@ -66,24 +60,24 @@ ps_status ps_field_check(const ps_field_def *f, char *msg, size_t n) {
     if (!f) FAIL(PS_ERR_INVALID_ARG, "field: NULL term");
     switch (f->kind) {
     case PS_FIELD_UNIFORM:
-        if (!vfinite(&f->velocity)) FAIL(PS_ERR_INVALID_ARG, "uniform field: velocity must be finite");
+        if (!ps_vec_finite(&f->velocity)) FAIL(PS_ERR_INVALID_ARG, "uniform field: velocity must be finite");
         return PS_OK;
     case PS_FIELD_VORTEX: {
         const ps_real a2 = f->axis.x * f->axis.x + f->axis.y * f->axis.y + f->axis.z * f->axis.z;
         /* (a2 is finite only if every axis component is: no separate check of the axis) */
-        if (!vfinite(&f->center) || !F_FINITE(a2) || !(a2 > 0))
+        if (!ps_vec_finite(&f->center) || !PS_ISFINITE(a2) || !(a2 > 0))
             FAIL(PS_ERR_INVALID_ARG, "vortex field: center and axis must be finite, axis non-zero");
-        if (!F_FINITE(f->circulation)) FAIL(PS_ERR_INVALID_ARG, "vortex field: circulation must be finite");
-        if (!F_FINITE(f->core_radius) || !(f->core_radius > 0))
+        if (!PS_ISFINITE(f->circulation)) FAIL(PS_ERR_INVALID_ARG, "vortex field: circulation must be finite");
+        if (!PS_ISFINITE(f->core_radius) || !(f->core_radius > 0))
             FAIL(PS_ERR_INVALID_ARG, "vortex field: core_radius must be finite and > 0");
         return PS_OK;
     }
     case PS_FIELD_GUST: {
         ps_status st = check_box(f, msg, n, 0);
         if (st != PS_OK) return st;
-        if (!vfinite(&f->velocity)) FAIL(PS_ERR_INVALID_ARG, "gust field: velocity must be finite");
-        if (!F_FINITE(f->edge) || f->edge < 0) FAIL(PS_ERR_INVALID_ARG, "gust field: edge must be finite and >= 0");
-        if (!F_FINITE(f->period) || f->period < 0) FAIL(PS_ERR_INVALID_ARG, "gust field: period must be finite and >= 0");
+        if (!ps_vec_finite(&f->velocity)) FAIL(PS_ERR_INVALID_ARG, "gust field: velocity must be finite");
+        if (!PS_ISFINITE(f->edge) || f->edge < 0) FAIL(PS_ERR_INVALID_ARG, "gust field: edge must be finite and >= 0");
+        if (!PS_ISFINITE(f->period) || f->period < 0) FAIL(PS_ERR_INVALID_ARG, "gust field: period must be finite and >= 0");
         if (!(f->duty >= 0 && f->duty <= 1)) FAIL(PS_ERR_INVALID_ARG, "gust field: duty must be in [0, 1]");
         return PS_OK;
     }
@@ -91,11 +85,11 @@ ps_status ps_field_check(const ps_field_def *f, char *msg, size_t n) {
 #ifdef PS_NO_WIND_TURBULENCE
         FAIL(PS_ERR_UNSUPPORTED, "turbulence field: not in this build (PS_NO_WIND_TURBULENCE)");
 #else
-        if (!F_FINITE(f->amplitude) || f->amplitude < 0)
+        if (!PS_ISFINITE(f->amplitude) || f->amplitude < 0)
             FAIL(PS_ERR_INVALID_ARG, "turbulence field: amplitude must be finite and >= 0");
-        if (!F_FINITE(f->length_scale) || !(f->length_scale > 0))
+        if (!PS_ISFINITE(f->length_scale) || !(f->length_scale > 0))
             FAIL(PS_ERR_INVALID_ARG, "turbulence field: length_scale must be finite and > 0");
-        if (!F_FINITE(f->time_scale) || f->time_scale < 0)
+        if (!PS_ISFINITE(f->time_scale) || f->time_scale < 0)
             FAIL(PS_ERR_INVALID_ARG, "turbulence field: time_scale must be finite and >= 0 (0: frozen)");
         return PS_OK;
 #endif
@@ -111,7 +105,7 @@ ps_status ps_field_check(const ps_field_def *f, char *msg, size_t n) {
         if (!f->values) FAIL(PS_ERR_INVALID_ARG, "grid field: values is NULL");
         const size_t nodes = (size_t)f->nx * f->ny * f->nz;
         for (size_t i = 0; i < nodes; i++)
-            if (!vfinite(&f->values[i])) FAIL(PS_ERR_INVALID_ARG, "grid field: a value is not finite");
+            if (!ps_vec_finite(&f->values[i])) FAIL(PS_ERR_INVALID_ARG, "grid field: a value is not finite");
         return PS_OK;
 #endif
     }
